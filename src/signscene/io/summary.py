@@ -1,0 +1,122 @@
+"""What a dataset holds, for ``signscene info``: counts, resolutions, durations, queries."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from signscene.io.dataset import open_dataset
+from signscene.io.signgapore import CameraConvention, open_scenario
+from signscene.io.tasks import read_task
+
+__all__ = ["ScenarioSummary", "TaskSummary", "DatasetSummary", "summarize"]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ScenarioSummary:
+    env: str
+    scenario: str
+    path: str
+    frames: int
+    rgb_size: tuple[int, int]
+    depth_size: tuple[int, int] | None
+    has_confidence: bool
+    has_imu: bool
+    has_annotations: bool
+    duration_s: float
+    trajectory_length_m: float
+    query_options: int
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TaskSummary:
+    env: str
+    task: str
+    destination: str
+    start_id: int
+    end_id: int
+    nodes: int
+    edges: int
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class DatasetSummary:
+    root: str
+    environments: list[str]
+    scenarios: list[ScenarioSummary]
+    tasks: list[TaskSummary]
+
+    @property
+    def total_frames(self) -> int:
+        return sum(s.frames for s in self.scenarios)
+
+    @property
+    def total_queries(self) -> int:
+        return sum(1 for s in self.scenarios if s.query_options)
+
+    def to_json_dict(self) -> dict[str, object]:
+        out = asdict(self)
+        out["totals"] = {
+            "environments": len(self.environments),
+            "scenarios": len(self.scenarios),
+            "tasks": len(self.tasks),
+            "frames": self.total_frames,
+            "scenarios_with_query": self.total_queries,
+            "duration_s": round(sum(s.duration_s for s in self.scenarios), 3),
+        }
+        return out
+
+
+def summarize(
+    path: str | Path,
+    *,
+    camera_convention: CameraConvention | str = CameraConvention.OPENCV,
+    strict: bool = False,
+) -> DatasetSummary:
+    """Summarise a dataset root, an environment folder or one scenario.
+
+    Reads file headers, CSVs and a few depth images per scenario (for the gravity check of
+    the camera convention, which warns, or raises with ``strict``), never every frame.
+    """
+    dataset = open_dataset(path)
+    scenarios = []
+    tasks = []
+    for env in dataset.environments:
+        for scenario_path in env.scenarios.values():
+            sc = open_scenario(scenario_path, camera_convention=camera_convention, strict=strict)
+            scenarios.append(
+                ScenarioSummary(
+                    env=env.name,
+                    scenario=scenario_path.name,
+                    path=str(scenario_path),
+                    frames=len(sc),
+                    rgb_size=(sc.intrinsics.width, sc.intrinsics.height),
+                    depth_size=sc.depth_size,
+                    has_confidence=(scenario_path / "confidence").is_dir(),
+                    has_imu=sc.imu is not None,
+                    has_annotations=sc.annotations_dir is not None,
+                    duration_s=round(sc.duration_s, 3),
+                    trajectory_length_m=round(sc.trajectory_length_m, 3),
+                    query_options=0 if sc.query is None else len(sc.query.options),
+                )
+            )
+            sc.close()
+        for task_path in env.tasks.values():
+            task = read_task(task_path)
+            tasks.append(
+                TaskSummary(
+                    env=env.name,
+                    task=task_path.name,
+                    destination=task.destination,
+                    start_id=task.start_id,
+                    end_id=task.end_id,
+                    nodes=task.graph.number_of_nodes(),
+                    edges=task.graph.number_of_edges(),
+                )
+            )
+    return DatasetSummary(
+        root=str(dataset.root),
+        environments=[e.name for e in dataset.environments],
+        scenarios=scenarios,
+        tasks=tasks,
+    )
