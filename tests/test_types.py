@@ -55,3 +55,15 @@ def test_frame_validation_names_field(overrides: dict[str, object], field: str) 
     with pytest.raises(DataError) as info:
         _frame(**overrides)
     assert info.value.field == field
+
+
+def test_detection_validation() -> None:
+    from signscene.types import Detection
+
+    d = Detection(label="sign", box_xyxy=(1.0, 2.0, 3.0, 4.0), score=0.5, backend="test")
+    assert d.mask is None and d.text == ""
+    for kwargs in (dict(box_xyxy=(3.0, 0.0, 1.0, 2.0)), dict(score=1.5), dict(mask=np.zeros((2, 2), np.uint8))):
+        base = dict(label="sign", box_xyxy=(1.0, 2.0, 3.0, 4.0), score=0.5, backend="test")
+        base.update(kwargs)
+        with pytest.raises(DataError):
+            Detection(**base)  # type: ignore[arg-type]

@@ -19,7 +19,7 @@ import numpy as np
 
 from signscene.errors import DataError
 
-__all__ = ["Intrinsics", "Frame"]
+__all__ = ["Intrinsics", "Frame", "Detection"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -188,3 +188,34 @@ class Frame:
         if (w, h) == (self.intrinsics.width, self.intrinsics.height):
             return self.intrinsics
         return self.intrinsics.scaled(w, h)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class Detection:
+    """One object found in one frame by a perception backend.
+
+    Attributes:
+        label: ``"sign"``, or a structure class (``"escalator"``, ``"stairs"``, ``"lift"``,
+            ``"travelator"``).
+        box_xyxy: (x0, y0, x1, y1) float pixels of the RGB image.
+        score: detector confidence in [0, 1].
+        backend: name of the backend that made it (provenance).
+        mask: (H, W) bool at the RGB resolution, or None.
+        text: text read inside the box (OCR-based detectors), else empty.
+    """
+
+    label: str
+    box_xyxy: tuple[float, float, float, float]
+    score: float
+    backend: str
+    mask: np.ndarray | None = None
+    text: str = ""
+
+    def __post_init__(self) -> None:
+        x0, y0, x1, y1 = self.box_xyxy
+        if not all(math.isfinite(v) for v in self.box_xyxy) or x1 < x0 or y1 < y0:
+            raise DataError(f"box must be finite xyxy with x0<=x1, y0<=y1, got {self.box_xyxy}", field="box_xyxy")
+        if not (0.0 <= self.score <= 1.0) or not math.isfinite(self.score):
+            raise DataError(f"score must be in [0, 1], got {self.score}", field="score")
+        if self.mask is not None and (self.mask.ndim != 2 or self.mask.dtype != np.bool_):
+            raise DataError(f"mask must be (H, W) bool, got {self.mask.shape} {self.mask.dtype}", field="mask")
