@@ -18,8 +18,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from signscene.errors import DataError
+from signscene.instructions import Instruction, as_instruction
 
-__all__ = ["Intrinsics", "Frame", "Detection"]
+__all__ = ["Intrinsics", "Frame", "Detection", "Cue"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -219,3 +220,24 @@ class Detection:
             raise DataError(f"score must be in [0, 1], got {self.score}", field="score")
         if self.mask is not None and (self.mask.ndim != 2 or self.mask.dtype != np.bool_):
             raise DataError(f"mask must be (H, W) bool, got {self.mask.shape} {self.mask.dtype}", field="mask")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Cue:
+    """One (location, instruction) pair read from a sign: the paper's (L_j, I_j).
+
+    Attributes:
+        location: the place name as written on the sign (cleaned, capped; untrusted text).
+        instruction: what the sign says to do to reach it.
+    """
+
+    location: str
+    instruction: Instruction
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.location, str):
+            raise DataError(f"location must be a string, got {type(self.location).__name__}", field="location")
+        object.__setattr__(self, "instruction", as_instruction(self.instruction))
+
+    def to_json_dict(self) -> dict[str, str]:
+        return {"location": self.location, "instruction": self.instruction.value}

@@ -113,7 +113,7 @@ def test_poses_are_z_up_from_arkit_rows(tmp_path: Path) -> None:
     path = tmp_path / "odometry.csv"
     # ARKit identity camera (OpenCV axes) at y = 1.2 m: in our world it sits at z = 1.2.
     path.write_text("timestamp, frame, x, y, z, qx, qy, qz, qw\n0.0, 0, 0.5, 1.2, -2.0, 0, 0, 0, 1\n")
-    _, _, poses = read_odometry(path)
+    poses = read_odometry(path).world_from_camera
     np.testing.assert_allclose(poses[0][:3, 3], [0.5, 2.0, 1.2])
     np.testing.assert_allclose(poses[0][:3, :3], ZUP_FROM_YUP[:3, :3])
 
@@ -235,3 +235,14 @@ def test_quaternion_written_with_positive_w(scenario_dir: Path, frames: list) ->
     _, q = quaternion_from_pose(world_yup)
     row = (scenario_dir / "odometry.csv").read_text().splitlines()[2].split(",")
     np.testing.assert_allclose([float(c) for c in row[5:9]], q)
+
+
+def test_bad_poses_can_be_skipped_and_counted(scenario_dir: Path) -> None:
+    _odometry_row(scenario_dir / "odometry.csv", 2, "10.0, 0, nan, 1.5, 0, 0, 0, 0, 1")
+    _odometry_row(scenario_dir / "odometry.csv", 5, "10.1, 3, 0, 1.5, 0, 0, 0, 0, 0")
+    with pytest.raises(DataError):
+        open_scenario(scenario_dir)
+    sc = open_scenario(scenario_dir, bad_poses="skip")
+    assert len(sc) == 2 and sc.frame_ids.tolist() == [1, 2]
+    assert [(line, frame) for line, frame, _ in sc.skipped_poses] == [(2, 0), (5, 3)]
+    assert sc[1].index == 2 and sc[1].rgb.shape == (48, 64, 3)

@@ -39,6 +39,7 @@ __all__ = [
     "CameraConvention",
     "ImuData",
     "GravityCheck",
+    "Odometry",
     "Scenario",
     "ScenarioWriter",
     "open_scenario",
@@ -137,48 +138,98 @@ def _parse_floats(path: Path, lineno: int, row: list[str], names: Sequence[str])
     return values
 
 
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class Odometry:
+    """The poses of ``odometry.csv``.
+
+    Attributes:
+        timestamps: (N,) float64 seconds, valid rows only.
+        frame_ids: (N,) int64, valid rows only.
+        world_from_camera: (N, 4, 4) float64, z-up world, OpenCV camera axes.
+        all_frame_ids: (M,) int64 frame numbers of every row, skipped ones included.
+        skipped: ``(line, frame, reason)`` of rows skipped with ``bad_poses="skip"``.
+    """
+
+    timestamps: np.ndarray
+    frame_ids: np.ndarray
+    world_from_camera: np.ndarray
+    all_frame_ids: np.ndarray
+    skipped: tuple[tuple[int, int, str], ...]
+
+
 def read_odometry(
-    path: str | Path, *, camera_convention: CameraConvention | str = CameraConvention.OPENCV
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    path: str | Path,
+    *,
+    camera_convention: CameraConvention | str = CameraConvention.OPENCV,
+    bad_poses: str = "raise",
+) -> Odometry:
     """Read ``odometry.csv``.
 
-    Returns:
-        timestamps: (N,) float64 seconds.
-        frame_ids: (N,) int64.
-        world_from_camera: (N, 4, 4) float64, z-up world, OpenCV camera axes.
+    Args:
+        path: the file.
+        camera_convention: camera axes of the stored poses.
+        bad_poses: ``"raise"`` (default) or ``"skip"``: rows whose pose is NaN, infinite or has
+            a zero / unnormalised quaternion (tracking loss) are recorded in ``skipped`` and
+            left out. Rows with a wrong field count or frame number always raise.
+
+    Raises:
+        DataError: naming the file, the line and the field.
     """
+    if bad_poses not in ("raise", "skip"):
+        raise DataError(f"bad_poses must be 'raise' or 'skip', got {bad_poses!r}")
     path = Path(path)
     convention = CameraConvention(camera_convention)
     rows = _read_csv_rows(path, ODOMETRY_HEADER, what="odometry")
     if not rows:
         raise DataError("no poses (only a header row)", path=path)
-    n = len(rows)
-    timestamps = np.empty(n)
-    frame_ids = np.empty(n, dtype=np.int64)
-    poses = np.empty((n, 4, 4))
-    for i, (lineno, row) in enumerate(rows):
-        t, frame, x, y, z, qx, qy, qz, qw = _parse_floats(path, lineno, row, ODOMETRY_HEADER)
-        if frame != int(frame) or frame < 0:
-            raise DataError(f"frame must be a non-negative integer, got {row[1].strip()!r}", path=path, line=lineno, field="frame")
-        q = np.array([qx, qy, qz, qw])
-        if np.linalg.norm(q) < 1e-6:
-            raise DataError("zero quaternion", path=path, line=lineno, field="qx/qy/qz/qw")
-        if abs(np.linalg.norm(q) - 1.0) > 1e-2:
-            raise DataError(
-                f"quaternion norm is {np.linalg.norm(q):.4f}, expected 1 (are the columns in the order qx, qy, qz, qw?)",
-                path=path,
-                line=lineno,
-                field="qx/qy/qz/qw",
-            )
-        if i and frame <= frame_ids[i - 1]:
-            raise DataError(f"frame numbers must increase, got {int(frame)} after {frame_ids[i - 1]}", path=path, line=lineno, field="frame")
-        timestamps[i] = t
-        frame_ids[i] = int(frame)
+    timestamps: list[float] = []
+    frame_ids: list[int] = []
+    all_ids: list[int] = []
+    poses: list[np.ndarray] = []
+    skipped: list[tuple[int, int, str]] = []
+    for lineno, row in rows:
+        frame_cell = row[1].strip()
+        try:
+            frame = float(frame_cell)
+        except ValueError as exc:
+            raise DataError(f"not a number: {frame_cell!r}", path=path, line=lineno, field="frame") from exc
+        if not np.isfinite(frame) or frame != int(frame) or frame < 0:
+            raise DataError(f"frame must be a non-negative integer, got {frame_cell!r}", path=path, line=lineno, field="frame")
+        if all_ids and frame <= all_ids[-1]:
+            raise DataError(f"frame numbers must increase, got {int(frame)} after {all_ids[-1]}", path=path, line=lineno, field="frame")
+        all_ids.append(int(frame))
+        try:
+            t, _, x, y, z, qx, qy, qz, qw = _parse_floats(path, lineno, row, ODOMETRY_HEADER)
+            q = np.array([qx, qy, qz, qw])
+            if np.linalg.norm(q) < 1e-6:
+                raise DataError("zero quaternion", path=path, line=lineno, field="qx/qy/qz/qw")
+            if abs(np.linalg.norm(q) - 1.0) > 1e-2:
+                raise DataError(
+                    f"quaternion norm is {np.linalg.norm(q):.4f}, expected 1 (are the columns in the order qx, qy, qz, qw?)",
+                    path=path,
+                    line=lineno,
+                    field="qx/qy/qz/qw",
+                )
+        except DataError as exc:
+            if bad_poses == "raise":
+                raise
+            skipped.append((lineno, int(frame), exc.message))
+            continue
+        timestamps.append(t)
+        frame_ids.append(int(frame))
         world_yup_from_camera = pose_from_quaternion(np.array([x, y, z]), q)
         if convention is CameraConvention.OPENGL:
             world_yup_from_camera = world_yup_from_camera @ OPENGL_FROM_OPENCV
-        poses[i] = ZUP_FROM_YUP @ world_yup_from_camera
-    return timestamps, frame_ids, poses
+        poses.append(ZUP_FROM_YUP @ world_yup_from_camera)
+    if not poses:
+        raise DataError("every pose row was skipped as invalid", path=path)
+    return Odometry(
+        timestamps=np.array(timestamps),
+        frame_ids=np.array(frame_ids, dtype=np.int64),
+        world_from_camera=np.stack(poses),
+        all_frame_ids=np.array(all_ids, dtype=np.int64),
+        skipped=tuple(skipped),
+    )
 
 
 def read_imu(path: str | Path) -> ImuData:
@@ -209,13 +260,15 @@ def read_camera_matrix(path: str | Path) -> np.ndarray:
     return k
 
 
-def _frame_files(folder: Path, suffixes: tuple[str, ...], frame_ids: np.ndarray, *, what: str) -> list[Path]:
+def _frame_files(
+    folder: Path, suffixes: tuple[str, ...], frame_ids: np.ndarray, *, what: str, all_frame_ids: np.ndarray
+) -> list[Path]:
     files = sorted(p for p in folder.iterdir() if p.suffix.lower() in suffixes and p.stem.isdigit())
     if not files:
         raise DataError(f"no {what} files ({', '.join(suffixes)}) found", path=folder)
-    if len(files) != len(frame_ids):
+    if len(files) != len(all_frame_ids):
         raise DataError(
-            f"{len(files)} {what} files but odometry.csv has {len(frame_ids)} poses; every frame needs one",
+            f"{len(files)} {what} files but odometry.csv has {len(all_frame_ids)} poses; every frame needs one",
             path=folder,
         )
     by_id = {int(p.stem): p for p in files}
@@ -238,30 +291,38 @@ class Scenario:
         *,
         camera_convention: CameraConvention | str = CameraConvention.OPENCV,
         depth_scale: float = 1.0 / imio.MM_PER_M,
+        bad_poses: str = "raise",
     ) -> None:
         self.root = Path(root)
         if not self.root.is_dir():
             raise DataError("scenario folder not found", path=self.root)
         self.camera_convention = CameraConvention(camera_convention)
         self.depth_scale = depth_scale
-        self.timestamps, self.frame_ids, self.world_from_camera = read_odometry(
-            self.root / "odometry.csv", camera_convention=self.camera_convention
-        )
+        odometry = read_odometry(self.root / "odometry.csv", camera_convention=self.camera_convention, bad_poses=bad_poses)
+        self.timestamps = odometry.timestamps
+        self.frame_ids = odometry.frame_ids
+        self.world_from_camera = odometry.world_from_camera
+        self._all_frame_ids = odometry.all_frame_ids
+        self.skipped_poses = odometry.skipped
+        """Rows of odometry.csv left out with ``bad_poses="skip"``: (line, frame, reason)."""
         self._position = {int(f): i for i, f in enumerate(self.frame_ids)}
         self._video: imio.VideoReader | None = None
         self._rgb_files: list[Path] | None = None
         images = self.root / "images"
         video = self.root / "rgb.mp4"
         if images.is_dir():
-            self._rgb_files = _frame_files(images, IMAGE_SUFFIXES, self.frame_ids, what="image")
+            self._rgb_files = _frame_files(
+                images, IMAGE_SUFFIXES, self.frame_ids, what="image", all_frame_ids=self._all_frame_ids
+            )
             width, height = self._image_size(self._rgb_files[0])
         elif video.is_file():
             self._video = imio.VideoReader(video)
-            if len(self._video) != len(self.frame_ids):
+            if len(self._video) != len(self._all_frame_ids):
                 raise DataError(
-                    f"video has {len(self._video)} frames but odometry.csv has {len(self.frame_ids)} poses",
+                    f"video has {len(self._video)} frames but odometry.csv has {len(self._all_frame_ids)} poses",
                     path=video,
                 )
+            self._video_positions = [int(np.searchsorted(self._all_frame_ids, f)) for f in self.frame_ids]
             width, height = self._video.width, self._video.height
         else:
             raise DataError("no images/ folder and no rgb.mp4", path=self.root)
@@ -306,7 +367,7 @@ class Scenario:
         folder = self.root / name
         if not folder.is_dir():
             return None
-        return _frame_files(folder, suffixes, self.frame_ids, what=name)
+        return _frame_files(folder, suffixes, self.frame_ids, what=name, all_frame_ids=self._all_frame_ids)
 
     @property
     def name(self) -> str:
@@ -355,7 +416,7 @@ class Scenario:
         else:
             assert self._video is not None
             source = self._video.path
-            rgb = self._video.read(i)
+            rgb = self._video.read(self._video_positions[i])
         if rgb.shape[:2] != (self.intrinsics.height, self.intrinsics.width):
             raise DataError(
                 f"image is {rgb.shape[1]}x{rgb.shape[0]}, other frames are "
@@ -431,6 +492,7 @@ def open_scenario(
     camera_convention: CameraConvention | str = CameraConvention.OPENCV,
     check_gravity: bool = True,
     strict: bool = False,
+    bad_poses: str = "raise",
 ) -> Scenario:
     """Open a scenario folder, validating its files (frames themselves load lazily).
 
@@ -439,11 +501,14 @@ def open_scenario(
         camera_convention: camera axes of the stored poses (``"opencv"`` or ``"opengl"``).
         check_gravity: check the convention against depth and warn when it looks wrong.
         strict: raise a DataError instead of warning.
+        bad_poses: ``"raise"`` or ``"skip"`` rows with invalid poses (see :func:`read_odometry`).
 
     Raises:
         DataError: naming the file, line and field at fault.
     """
-    scenario = Scenario(root, camera_convention=camera_convention)
+    scenario = Scenario(root, camera_convention=camera_convention, bad_poses=bad_poses)
+    if scenario.skipped_poses:
+        log.warning("%s: skipped %d frame(s) with invalid poses", scenario.root, len(scenario.skipped_poses))
     if check_gravity:
         check = scenario.check_gravity()
         if not check.ok:
