@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import make_frames, write_scenario
+from scenes import make_frames, write_scenario
 from signscene.cli import build_parser, main
 from signscene.io import TaskGraph, write_task
 

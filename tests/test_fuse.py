@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import level_camera_pose
+from scenes import level_camera_pose
 from raycast import Board, Box, cast
 from signscene.fuse import FusionConfig, SceneBuilder, oriented_box_gravity
 from signscene.geometry import se3, transform_points, yaw_rotation

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from conftest import level_camera_pose
+from scenes import level_camera_pose
 from mapbuild import corridor, plaza, scene_from_polygon, structure, t_junction, y_junction
 from signscene.geometry import transform_points
 from signscene.reason.geometric import GeometricReasoner

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import make_frames, write_scenario
+from scenes import make_frames, write_scenario
 from signscene.errors import DataError
 from signscene.geometry import ZUP_FROM_YUP, invert, quaternion_from_pose
 from signscene.io import CameraConvention, Query, QueryOption, Scenario, open_scenario
