@@ -1,0 +1,455 @@
+"""Sign boards from OCR text detection plus board colour evidence (no learned sign detector).
+
+rapidocr's text detector (its ONNX model ships in the wheel; run on the luminance image)
+finds text lines. A sign board is the roughly uniform-colour region that encloses text and
+stops before its surroundings do. For each line, the board colour is the median Lab colour
+inside the line's box; the connected pixels of that colour, not crossing luminance edges
+(a board's outline bounds it even on a wall of nearly its colour), are grown in a window of
+3, then 6, then 12 text heights until they stop inside it. They may run out of the image
+only near the text (a board cut off by the frame). The line has board evidence when they
+stop and also fill the band just outside the line's box (a board encloses its text);
+otherwise (text painted on a wall, lettering on clutter, a board too far away for its
+outline to show) a padded text box stands in and the detection's score is multiplied by 0.6.
+
+Lines are one sign when one's board contains the other's centre, their boards overlap by
+half, their boards abut along a shared edge (a two-tone board: a dark header bar over a
+lighter body), or, when either lacks board evidence, they are laid out as one text block. Each sign's mask is the filled convex hull of its lines' boards; its text is
+the recognised lines in reading order. With recognition on, a group with no board evidence
+and fewer than two characters read is dropped (texture, or a lone pictogram).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from signscene.errors import BackendError, ConfigError
+from signscene.perception.base import SIGN_LABEL, box_from_mask
+from signscene.types import Detection, Frame
+
+__all__ = ["OcrSignDetector", "TextLine"]
+
+log = logging.getLogger(__name__)
+
+_DET_MODEL = "PP-OCRv6_det_small.onnx"
+_REC_MODEL = "PP-OCRv6_rec_small.onnx"
+_NO_BOARD_SCORE_FACTOR = 0.6
+_ANALYSIS_MAX_SIDE = 1280
+_BAND_FRACTION = 0.2
+_MIN_RING_COVER = 0.6
+_FIRST_GROWTH = 3.0
+_ABUT_FRACTION = 0.25
+_EDGE_LOW, _EDGE_HIGH = 20, 60
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class TextLine:
+    """One detected text line.
+
+    Attributes:
+        quad: (4, 2) float32 corner pixels (x, y) of the RGB image, clockwise from top-left.
+        score: text detector confidence in [0, 1].
+        text: recognised text, empty when not recognised or below ``min_text_score``.
+    """
+
+    quad: np.ndarray
+    score: float
+    text: str = ""
+
+    @property
+    def height(self) -> float:
+        """Mean length of the quad's shorter pair of sides (the text height), pixels."""
+        return _quad_height(self.quad)
+
+    @property
+    def centre(self) -> np.ndarray:
+        return self.quad.mean(axis=0)
+
+
+def _quad_height(q: np.ndarray) -> float:
+    side_a = (np.linalg.norm(q[1] - q[0]) + np.linalg.norm(q[2] - q[3])) / 2
+    side_b = (np.linalg.norm(q[3] - q[0]) + np.linalg.norm(q[2] - q[1])) / 2
+    return float(min(side_a, side_b))
+
+
+def _default_font() -> str:
+    import matplotlib
+
+    return str(Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans.ttf")
+
+
+class OcrSignDetector:
+    """Sign boards around OCR text lines, each with its mask and (optionally) its text.
+
+    Args:
+        recognize: Also read the text of each line (about 15 ms per line on a CPU core).
+        det_max_side: The text detector sees the image scaled so its longer side is at most
+            this (smaller is faster, larger finds smaller text).
+        box_thresh: Text detector box score threshold (rapidocr ``Det.box_thresh``).
+        min_text_score: Recognised lines below this recognition score contribute no text.
+        min_text_height_px: Text lines lower than this are ignored.
+        board_color_tolerance: Largest Lab distance (OpenCV 8-bit units) from the board colour
+            for a pixel to belong to the board.
+        max_board_growth: The board may extend at most this many text heights beyond its text.
+        detect_in_grey: Run the text detector on the luminance image. Signage is designed
+            with luminance contrast, and the detector then misses far less text in scenes
+            dominated by one hue (text on green boards among vegetation: 0.58 -> 0.83 of
+            outdoor sign views found in the simulator).
+        num_threads: onnxruntime intra-op threads; -1 lets onnxruntime decide.
+    """
+
+    name = "ocr"
+
+    def __init__(
+        self,
+        *,
+        recognize: bool = True,
+        det_max_side: int = 960,
+        box_thresh: float = 0.5,
+        min_text_score: float = 0.5,
+        min_text_height_px: float = 5.0,
+        board_color_tolerance: float = 20.0,
+        max_board_growth: float = 12.0,
+        detect_in_grey: bool = True,
+        num_threads: int = -1,
+    ) -> None:
+        if det_max_side < 32:
+            raise ConfigError(f"det_max_side must be at least 32, got {det_max_side}")
+        if not 0 < box_thresh < 1 or not 0 <= min_text_score <= 1:
+            raise ConfigError("box_thresh must be in (0, 1) and min_text_score in [0, 1]")
+        if not board_color_tolerance > 0 or not max_board_growth > 0:
+            raise ConfigError("board_color_tolerance and max_board_growth must be positive")
+        self.recognize = bool(recognize)
+        self.det_max_side = int(det_max_side)
+        self.min_text_score = float(min_text_score)
+        self.min_text_height_px = float(min_text_height_px)
+        self.board_color_tolerance = float(board_color_tolerance)
+        self.max_board_growth = float(max_board_growth)
+        self.detect_in_grey = bool(detect_in_grey)
+        self._engine = self._make_engine(box_thresh=float(box_thresh), num_threads=int(num_threads))
+
+    def _make_engine(self, *, box_thresh: float, num_threads: int) -> Any:
+        try:
+            import rapidocr
+            from rapidocr import RapidOCR
+        except ImportError as exc:
+            raise BackendError(
+                f"the 'ocr' sign detector needs rapidocr and onnxruntime ({exc}); "
+                "pip install signscene (they are core dependencies)"
+            ) from exc
+        models = Path(rapidocr.__file__).parent / "models"
+        paths = {name: models / name for name in (_DET_MODEL, _REC_MODEL)}
+        missing = [str(p) for p in paths.values() if not p.is_file()]
+        if missing:
+            # Without the files rapidocr would try to download them; we never let it.
+            raise BackendError(
+                f"rapidocr's bundled ONNX models are missing ({', '.join(missing)}); "
+                "reinstall the pinned wheel: pip install --force-reinstall rapidocr==3.10.0"
+            )
+        params = {
+            "Global.use_cls": False,
+            "Global.use_rec": self.recognize,
+            "Global.log_level": "error",
+            "Global.font_path": _default_font(),
+            "Global.text_score": self.min_text_score,
+            "Det.model_path": str(paths[_DET_MODEL]),
+            "Det.limit_type": "max",
+            "Det.limit_side_len": self.det_max_side,
+            "Det.box_thresh": box_thresh,
+            "Rec.model_path": str(paths[_REC_MODEL]),
+            "EngineConfig.onnxruntime.intra_op_num_threads": num_threads,
+        }
+        return RapidOCR(params=params)
+
+    def read_lines(self, rgb: np.ndarray) -> list[TextLine]:
+        """Text lines of an (H, W, 3) uint8 RGB image, top to bottom."""
+        if rgb.ndim != 3 or min(rgb.shape[:2]) < 8 or int(rgb.max()) == int(rgb.min()):
+            return []
+        bgr = np.ascontiguousarray(rgb[..., ::-1])  # rapidocr's models take OpenCV channel order
+        det_input = bgr
+        if self.detect_in_grey:
+            det_input = cv2.cvtColor(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY), cv2.COLOR_GRAY2BGR)
+        det = self._run(lambda: self._engine(det_input, use_det=True, use_cls=False, use_rec=False))
+        if getattr(det, "boxes", None) is None or len(det.boxes) == 0:
+            return []
+        quads = np.asarray(det.boxes, dtype=np.float32).reshape(-1, 4, 2)
+        lines = [
+            TextLine(quad=q, score=min(1.0, max(0.0, float(s))))
+            for q, s in zip(quads, det.scores, strict=True)
+            if _quad_height(q) >= self.min_text_height_px
+        ]
+        if self.recognize and lines:
+            lines = self._read_text(bgr, lines)
+        return lines
+
+    @staticmethod
+    def _run(call: Callable[[], Any]) -> Any:
+        """Call into rapidocr, turning its failures (bad image sizes, onnxruntime errors) into BackendError."""
+        from onnxruntime.capi.onnxruntime_pybind11_state import Fail, InvalidArgument, RuntimeException
+        from rapidocr.ch_ppocr_det.utils import ResizeImgError
+        from rapidocr.utils.load_image import LoadImageError
+
+        try:
+            return call()
+        except (ResizeImgError, LoadImageError, Fail, InvalidArgument, RuntimeException) as exc:
+            raise BackendError(f"the 'ocr' sign detector's rapidocr call failed: {exc!r}") from exc
+
+    def _read_text(self, bgr: np.ndarray, lines: list[TextLine]) -> list[TextLine]:
+        crops = [_crop_quad(bgr, line.quad) for line in lines]
+        from rapidocr.main import RapidOCRError
+
+        try:
+            rec = self._run(lambda: self._engine.recognize_txt(crops))
+        except RapidOCRError:  # rapidocr's way of saying "no text in these crops"
+            return lines
+        out = []
+        for line, text, score in zip(lines, rec.txts, rec.scores, strict=True):
+            keep = float(score) >= self.min_text_score
+            out.append(TextLine(quad=line.quad, score=line.score, text=text.strip() if keep else ""))
+        return out
+
+    def detect_signs(self, frame: Frame) -> list[Detection]:
+        """Sign boards in ``frame``, ordered top to bottom then left to right."""
+        lines = self.read_lines(frame.rgb)
+        if not lines:
+            return []
+        h, w = frame.rgb.shape[:2]
+        # Board evidence is judged on an image of bounded size; only the hulls go back to full size.
+        scale = min(1.0, _ANALYSIS_MAX_SIDE / max(h, w))
+        small = frame.rgb
+        if scale < 1.0:
+            small = cv2.resize(frame.rgb, (max(1, round(w * scale)), max(1, round(h * scale))), interpolation=cv2.INTER_AREA)
+        lab_u8 = cv2.cvtColor(cv2.medianBlur(small, 3), cv2.COLOR_RGB2Lab)
+        # Board outlines are edges even where the board's colour is close to its surroundings'.
+        barrier = cv2.Canny(lab_u8[..., 0], _EDGE_LOW, _EDGE_HIGH) > 0
+        lab = lab_u8.astype(np.float32)
+        boards = [self._board_of(lab, barrier, line.quad * scale, line.height * scale) for line in lines]
+        detections = []
+        groups = _group(
+            [line.centre * scale for line in lines],
+            [line.height * scale for line in lines],
+            [np.concatenate([line.quad.min(axis=0), line.quad.max(axis=0)]) * scale for line in lines],
+            boards,
+        )
+        for members in groups:
+            hull = _hull_mask([boards[i] for i in members], scale, (h, w))
+            box = box_from_mask(hull)
+            if box is None:
+                continue
+            evidence = any(boards[i].evidence for i in members)
+            score = float(np.mean([lines[i].score for i in members])) * (1.0 if evidence else _NO_BOARD_SCORE_FACTOR)
+            text = "\n".join(lines[i].text for i in _reading_order(lines, members) if lines[i].text)
+            if self.recognize and not evidence and len(text.strip()) < 2:
+                continue  # no board, and no word read: texture, or a lone pictogram
+            detections.append(
+                Detection(label=SIGN_LABEL, box_xyxy=box, score=min(1.0, score), backend=self.name, mask=hull, text=text)
+            )
+        detections.sort(key=lambda d: (d.box_xyxy[1], d.box_xyxy[0]))
+        return detections
+
+    def _board_of(self, lab: np.ndarray, barrier: np.ndarray, quad: np.ndarray, text_height: float) -> _Board:
+        """The board region around one text line (quad and height in ``lab``'s pixels).
+
+        ``barrier`` (H, W) bool marks luminance edges, which a board region never crosses.
+        """
+        h, w = lab.shape[:2]
+        text_h = max(1.0, text_height)
+        x0, y0 = np.floor(quad.min(axis=0)).astype(int)
+        x1, y1 = np.ceil(quad.max(axis=0)).astype(int) + 1
+        x0, y0, x1, y1 = max(0, x0), max(0, y0), min(w, x1), min(h, y1)
+        if x1 <= x0 or y1 <= y0:
+            return _Board(x0=0, y0=0, mask=np.zeros((1, 1), np.uint8), evidence=False)
+        board_colour = np.median(lab[y0:y1, x0:x1].reshape(-1, 3), axis=0)
+        # Grow the search window until the board colour stops inside it (or the limit is hit).
+        factor = min(_FIRST_GROWTH, self.max_board_growth)
+        while True:
+            grow = int(np.ceil(factor * text_h))
+            wx0, wy0, wx1, wy1 = max(0, x0 - grow), max(0, y0 - grow), min(w, x1 + grow), min(h, y1 + grow)
+            diff = lab[wy0:wy1, wx0:wx1] - board_colour
+            similar = np.einsum("ijk,ijk->ij", diff, diff) <= self.board_color_tolerance**2
+            similar = (similar & ~barrier[wy0:wy1, wx0:wx1]).astype(np.uint8)
+            _, labels = cv2.connectedComponents(similar, connectivity=4)
+            in_text = labels[y0 - wy0 : y1 - wy0, x0 - wx0 : x1 - wx0]
+            ids, hits = np.unique(in_text[in_text > 0], return_counts=True)
+            board = np.zeros_like(similar)
+            if len(ids):
+                board = np.isin(labels, ids[hits >= 0.2 * hits.sum()]).astype(np.uint8)
+            # The board must stop before the window's edge. It may run out of the image only
+            # where its text is near that border (a board cut off by the frame); reaching a
+            # far border means the colour runs on (a wall, a ceiling).
+            near = _FIRST_GROWTH * text_h
+            leaks = bool(
+                ((wy0 > 0 or y0 > near) and board[0].any())
+                or ((wy1 < h or h - y1 > near) and board[-1].any())
+                or ((wx0 > 0 or x0 > near) and board[:, 0].any())
+                or ((wx1 < w or w - x1 > near) and board[:, -1].any())
+            )
+            if not leaks or not len(ids) or factor >= self.max_board_growth:
+                break
+            factor = min(2 * factor, self.max_board_growth)
+        # A board encloses its text: the band just outside the text box is board colour too.
+        band = max(1, int(round(_BAND_FRACTION * text_h)))
+        bx0, by0, bx1, by1 = max(0, x0 - band), max(0, y0 - band), min(w, x1 + band), min(h, y1 + band)
+        outer = board[by0 - wy0 : by1 - wy0, bx0 - wx0 : bx1 - wx0]
+        ring_pixels = outer.size - (y1 - y0) * (x1 - x0)
+        ring_cover = (int(outer.sum()) - int(board[y0 - wy0 : y1 - wy0, x0 - wx0 : x1 - wx0].sum())) / max(1, ring_pixels)
+        log.debug("text line at (%d, %d): ring cover %.2f, leaks %s", x0, y0, ring_cover, leaks)
+        if not len(ids) or leaks or ring_cover < _MIN_RING_COVER:
+            pad = int(round(0.3 * text_h))
+            px0, py0 = max(0, x0 - pad), max(0, y0 - pad)
+            return _Board(x0=px0, y0=py0, mask=np.ones((min(h, y1 + pad) - py0, min(w, x1 + pad) - px0), np.uint8), evidence=False)
+        board[y0 - wy0 : y1 - wy0, x0 - wx0 : x1 - wx0] = 1
+        return _Board(x0=wx0, y0=wy0, mask=board, evidence=True)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class _Board:
+    """A board region: 0/1 ``mask`` whose top-left pixel is (``x0``, ``y0``) of the analysis image."""
+
+    x0: int
+    y0: int
+    mask: np.ndarray
+    evidence: bool
+
+    def contains(self, point: np.ndarray) -> bool:
+        x, y = int(round(float(point[0]))) - self.x0, int(round(float(point[1]))) - self.y0
+        return 0 <= y < self.mask.shape[0] and 0 <= x < self.mask.shape[1] and bool(self.mask[y, x])
+
+    def bounds(self) -> tuple[int, int, int, int]:
+        """Tight (x0, y0, x1, y1) of the mask, exclusive ends, analysis-image pixels."""
+        rows = np.flatnonzero(self.mask.any(axis=1))
+        cols = np.flatnonzero(self.mask.any(axis=0))
+        if rows.size == 0:
+            return (self.x0, self.y0, self.x0, self.y0)
+        return (self.x0 + int(cols[0]), self.y0 + int(rows[0]), self.x0 + int(cols[-1]) + 1, self.y0 + int(rows[-1]) + 1)
+
+    def overlap(self, other: _Board) -> int:
+        x0, y0 = max(self.x0, other.x0), max(self.y0, other.y0)
+        x1 = min(self.x0 + self.mask.shape[1], other.x0 + other.mask.shape[1])
+        y1 = min(self.y0 + self.mask.shape[0], other.y0 + other.mask.shape[0])
+        if x1 <= x0 or y1 <= y0:
+            return 0
+        a = self.mask[y0 - self.y0 : y1 - self.y0, x0 - self.x0 : x1 - self.x0]
+        b = other.mask[y0 - other.y0 : y1 - other.y0, x0 - other.x0 : x1 - other.x0]
+        return int(np.count_nonzero(a & b))
+
+
+def _abutting(a: tuple[int, int, int, int], b: tuple[int, int, int, int], gap: float) -> bool:
+    """Two boxes that share (80 %) an edge's extent and lie within ``gap`` of each other: one two-tone board."""
+    def shared(lo_a: int, hi_a: int, lo_b: int, hi_b: int) -> bool:
+        return min(hi_a, hi_b) - max(lo_a, lo_b) >= 0.8 * min(hi_a - lo_a, hi_b - lo_b) > 0
+
+    def close(lo_a: int, hi_a: int, lo_b: int, hi_b: int) -> bool:
+        return max(lo_a, lo_b) - min(hi_a, hi_b) <= gap
+
+    stacked = shared(a[0], a[2], b[0], b[2]) and close(a[1], a[3], b[1], b[3])
+    side_by_side = shared(a[1], a[3], b[1], b[3]) and close(a[0], a[2], b[0], b[2])
+    return stacked or side_by_side
+
+
+def _same_text_block(a: np.ndarray, b: np.ndarray, height_a: float, height_b: float) -> bool:
+    """Two text-line boxes (x0, y0, x1, y1) laid out as one block: stacked lines or one row."""
+    if max(height_a, height_b) > 1.5 * min(height_a, height_b):
+        return False
+    h = 0.5 * (height_a + height_b)
+    x_overlap = min(a[2], b[2]) - max(a[0], b[0])
+    y_gap = max(a[1], b[1]) - min(a[3], b[3])
+    stacked = x_overlap > 0 and y_gap <= 0.8 * h
+    same_row = abs((a[1] + a[3]) - (b[1] + b[3])) / 2 < 0.5 * h and -x_overlap <= 2.0 * h
+    return stacked or same_row
+
+
+def _group(
+    centres: list[np.ndarray], heights: list[float], text_boxes: list[np.ndarray], boards: list[_Board]
+) -> list[list[int]]:
+    """Union lines whose boards contain each other's text centre, overlap by half, or abut.
+
+    Lines without board evidence are also joined by layout (stacked lines, one row), so a
+    board whose outline is too faint still comes out as one sign covering its text block.
+    """
+    parent = list(range(len(boards)))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    areas = [int(np.count_nonzero(b.mask)) for b in boards]
+    bounds = [b.bounds() for b in boards]
+    for i in range(len(boards)):
+        for j in range(i + 1, len(boards)):
+            linked = boards[i].contains(centres[j]) or boards[j].contains(centres[i])
+            if not linked:
+                linked = boards[i].overlap(boards[j]) >= 0.5 * min(areas[i], areas[j]) > 0
+            if not linked and boards[i].evidence and boards[j].evidence:
+                gap = max(2.0, _ABUT_FRACTION * min(heights[i], heights[j]))
+                linked = _abutting(bounds[i], bounds[j], gap)
+            elif not linked:
+                linked = _same_text_block(text_boxes[i], text_boxes[j], heights[i], heights[j])
+            if linked:
+                parent[find(j)] = find(i)
+    groups: dict[int, list[int]] = {}
+    for i in range(len(boards)):
+        groups.setdefault(find(i), []).append(i)
+    return list(groups.values())
+
+
+def _hull_mask(boards: list[_Board], scale: float, shape: tuple[int, int]) -> np.ndarray:
+    """(H, W) bool at full resolution: the filled convex hull of the boards' largest region."""
+    x0 = min(b.x0 for b in boards)
+    y0 = min(b.y0 for b in boards)
+    x1 = max(b.x0 + b.mask.shape[1] for b in boards)
+    y1 = max(b.y0 + b.mask.shape[0] for b in boards)
+    union = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    for b in boards:
+        union[b.y0 - y0 : b.y0 - y0 + b.mask.shape[0], b.x0 - x0 : b.x0 - x0 + b.mask.shape[1]] |= b.mask
+    out = np.zeros(shape, np.uint8)
+    contours, _ = cv2.findContours(union, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if contours:
+        hull = cv2.convexHull(max(contours, key=cv2.contourArea)).reshape(-1, 2).astype(np.float64)
+        hull += (x0, y0)
+        if scale < 1.0:
+            hull = (hull + 0.5) / scale - 0.5
+        cv2.fillPoly(out, [np.round(hull).astype(np.int32)], 1)
+    return out.astype(bool)
+
+
+def _reading_order(lines: list[TextLine], members: list[int]) -> list[int]:
+    """Members top to bottom, each row left to right, without symbols read as text.
+
+    Lines whose centres are within half a text height form a row. A one-character line that
+    shares its row with other lines is an arrow or pictogram beside a caption (the
+    recogniser reads it as "1" or a CJK glyph) and is left out.
+    """
+    by_y = sorted(members, key=lambda i: float(lines[i].centre[1]))
+    rows: list[list[int]] = []
+    for i in by_y:
+        if rows and abs(lines[i].centre[1] - lines[rows[-1][0]].centre[1]) < 0.5 * lines[rows[-1][0]].height:
+            rows[-1].append(i)
+        else:
+            rows.append([i])
+    out = []
+    for row in rows:
+        row.sort(key=lambda i: float(lines[i].centre[0]))
+        out.extend(i for i in row if len(row) == 1 or len(lines[i].text) > 1)
+    return out
+
+
+def _crop_quad(image: np.ndarray, quad: np.ndarray) -> np.ndarray:
+    """The quad's content warped upright to its own size (at least 1x1)."""
+    q = quad.astype(np.float32)
+    width = int(max(1, round(max(np.linalg.norm(q[1] - q[0]), np.linalg.norm(q[2] - q[3])))))
+    height = int(max(1, round(max(np.linalg.norm(q[3] - q[0]), np.linalg.norm(q[2] - q[1])))))
+    target = np.array([[0, 0], [width, 0], [width, height], [0, height]], np.float32)
+    warp = cv2.getPerspectiveTransform(q, target)
+    crop = cv2.warpPerspective(image, warp, (width, height), flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_REPLICATE)
+    if height >= 1.5 * width:  # vertical text line: rotate to reading direction
+        crop = np.rot90(crop)
+    return np.ascontiguousarray(crop)
