@@ -66,3 +66,14 @@ def test_bad_task_folder_name(tmp_path: Path) -> None:
     (tmp_path / "task1").mkdir()
     with pytest.raises(DataError, match="T<number>"):
         read_task(tmp_path / "task1")
+
+
+def test_multigraph_keeps_every_wrong_letter(tmp_path: Path) -> None:
+    g = nx.MultiDiGraph()
+    g.add_edge(1, 2, action="A")
+    g.add_edge(1, DEAD_END, action="B")
+    g.add_edge(1, DEAD_END, action="C")
+    write_task(tmp_path / "T1", TaskGraph(task_id=1, destination="X", start_id=1, end_id=2, graph=g))
+    t = read_task(tmp_path / "T1")
+    assert t.graph.is_multigraph()
+    assert [t.action_target(1, a) for a in "ABCD"] == [2, DEAD_END, DEAD_END, None]

@@ -31,7 +31,8 @@ class TaskGraph:
         destination: the goal text, as a person would type it.
         start_id: scenario number to start in.
         end_id: scenario number where the destination is (``"done"`` is correct there).
-        graph: directed graph; edge ``(a, b)`` with ``action`` letter moves from scenario a to b.
+        graph: directed graph (a MultiDiGraph when several letters lead to the same node, e.g.
+            the dead end); edge ``(a, b)`` with ``action`` letter moves from scenario a to b.
         ground_truth: the ``"GT"`` value of ``GT.json`` (None when the file is absent).
     """
 
@@ -39,7 +40,7 @@ class TaskGraph:
     destination: str
     start_id: int
     end_id: int
-    graph: nx.DiGraph
+    graph: nx.DiGraph | nx.MultiDiGraph
     ground_truth: Any = field(default=None)
 
     def action_target(self, node: int, action: str) -> int | None:
@@ -85,10 +86,12 @@ def read_task(task_dir: str | Path) -> TaskGraph:
     if not isinstance(graph_data.get("nodes"), list) or not isinstance(graph_data.get(edges_key), list):
         raise DataError('graph must be node-link data with "nodes" and "links" lists', path=path, field="graph")
     try:
-        graph = nx.node_link_graph(graph_data, directed=True, multigraph=False, edges=edges_key)
+        graph = nx.node_link_graph(
+            graph_data, directed=True, multigraph=bool(graph_data.get("multigraph", False)), edges=edges_key
+        )
     except (KeyError, TypeError, AttributeError, nx.NetworkXError) as exc:
         raise DataError(f"graph is not networkx node-link data ({exc!r})", path=path, field="graph") from exc
-    graph = nx.DiGraph(graph)
+    graph = nx.MultiDiGraph(graph) if graph.is_multigraph() else nx.DiGraph(graph)
     for a, b, edge in graph.edges(data=True):
         if not isinstance(edge.get("action"), str):
             raise DataError(f"edge {a}->{b} has no string 'action'", path=path, field="graph.links")

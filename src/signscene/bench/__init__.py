@@ -1,0 +1,1 @@
+"""Benchmark harness (paper section 4): per-query grounding, parsing, tasks, baselines, reports."""

@@ -1,0 +1,257 @@
+"""Record a simulated scenario in the SiGNgapore layout: frames, sensors, query, ground truth.
+
+:func:`record_scenario` walks the hand-held trajectory around a world's first sign, renders
+every frame, degrades depth like an iPhone LiDAR (or keeps it dense), adds odometry drift and
+an IMU, and writes it all with :class:`~signscene.io.ScenarioWriter`. It then picks the frame
+that sees the most branches and places up to four lettered options there, one per branch
+(a floor point a few metres into a path, or the foot of a structure), each visible and with
+valid depth; every destination on the signs whose branch has an option becomes a query,
+whose correct letter is its branch's option. ``annotations/`` gets the instance masks, the
+world and the queries' truth.
+"""
+
+from __future__ import annotations
+
+import string
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from shapely.geometry import Point
+
+from signscene.errors import ConfigError
+from signscene.geometry import invert, project_points, transform_points
+from signscene.io import Query, QueryOption, ScenarioWriter
+from signscene.io.annotations import AnnotationWriter, QueryTruth
+from signscene.io.signgapore import ImuData
+from signscene.sim.instances import InstanceKind, decode_instance
+from signscene.sim.render import Renderer
+from signscene.sim.sensor_noise import DriftModel, LidarModel, apply_drift, lidar_depth, synthesize_imu
+from signscene.sim.trajectory import _pose, handheld_trajectory
+from signscene.sim.world import BranchKind, World
+from signscene.types import Frame, Intrinsics
+
+__all__ = ["RecordConfig", "RecordedScenario", "record_scenario", "default_intrinsics", "option_points"]
+
+IMU_RATE_HZ = 100.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RecordConfig:
+    """How a scenario is recorded.
+
+    Attributes:
+        width: RGB width, pixels.
+        height: RGB height, pixels.
+        hfov_deg: horizontal field of view (an iPhone's wide camera is about 65-70 degrees).
+        frames: number of frames over the whole trajectory.
+        depth: ``"lidar"`` (256x192 with noise and confidence) or ``"dense"`` (RGB resolution).
+        drift: add odometry drift to the stored poses (rendering uses the true poses).
+        image_noise: standard deviation of RGB noise, 0..255 scale.
+        max_options: options per query (the benchmark uses four).
+        option_depth_m: how far into a path branch its option point lies.
+    """
+
+    width: int = 640
+    height: int = 480
+    hfov_deg: float = 66.0
+    frames: int = 60
+    depth: str = "lidar"
+    drift: bool = True
+    image_noise: float = 2.0
+    max_options: int = 4
+    option_depth_m: float = 1.5
+    query_walk_frames: int = 6
+    walk_speed_m_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.depth not in ("lidar", "dense"):
+            raise ConfigError(f"depth must be 'lidar' or 'dense', got {self.depth!r}")
+        if self.frames < 2 or self.width < 16 or self.height < 16:
+            raise ConfigError(f"need at least 2 frames of at least 16x16, got {self.frames} of {self.width}x{self.height}")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RecordedScenario:
+    """What was written: where, how many frames, and the queries' truth."""
+
+    path: Path
+    frames: int
+    query_frame: int | None
+    queries: tuple[QueryTruth, ...]
+    option_branches: dict[str, int]
+
+
+def default_intrinsics(width: int, height: int, hfov_deg: float) -> Intrinsics:
+    f = (width / 2) / np.tan(np.radians(hfov_deg) / 2)
+    return Intrinsics(fx=f, fy=f, cx=(width - 1) / 2, cy=(height - 1) / 2, width=width, height=height)
+
+
+def option_points(world: World, *, depth_m: float) -> dict[int, np.ndarray]:
+    """One 3D floor point per branch: ``depth_m`` into a path, or a structure's foot."""
+    points = {}
+    for b in world.branches:
+        if b.kind is BranchKind.STRUCTURE:
+            points[b.id] = np.array(b.entry_point, dtype=np.float64)
+            continue
+        line = np.array(b.centreline_xy, dtype=np.float64)
+        seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        entry = np.array(b.entry_point[:2])
+        s0 = cum[int(np.argmin(np.linalg.norm(line - entry, axis=1)))]
+        s = min(s0 + depth_m, cum[-1])
+        xy = np.array([np.interp(s, cum, line[:, 0]), np.interp(s, cum, line[:, 1])])
+        points[b.id] = np.array([xy[0], xy[1], 0.0])
+    return points
+
+
+def _visible_options(
+    frame_ids: np.ndarray, pose: np.ndarray, k: Intrinsics, points: dict[int, np.ndarray], margin: int = 24
+) -> dict[int, tuple[float, float]]:
+    out = {}
+    for bid, p in points.items():
+        cam = transform_points(invert(pose), p[None])
+        uv, front = project_points(cam, k)
+        u, v = uv[0]
+        if not front[0] or not (margin <= u <= k.width - 1 - margin and margin <= v <= k.height - 1 - margin):
+            continue
+        ui, vi = int(round(u)), int(round(v))
+        d = float(frame_ids[vi, ui]) if frame_ids.ndim == 2 else 0.0
+        if d <= 0 or abs(d - cam[0, 2]) > 0.15 * cam[0, 2]:
+            continue  # occluded, or no valid depth there
+        out[bid] = (round(float(u), 2), round(float(v), 2))
+    return out
+
+
+def _query_view(world: World, renderer: Renderer, k: Intrinsics, points: dict[int, np.ndarray], height_m: float) -> np.ndarray:
+    """The pose near the junction hub that sees the most option points (then the widest spread).
+
+    Searched on low-resolution renders: positions on rings around the hub, headings toward
+    the option points' centroid and around it, the camera pitched slightly down.
+    """
+    small = k.scaled(max(16, k.width // 4), max(16, k.height // 4))
+    hub = np.zeros(2)
+    target = np.mean([p[:2] for p in points.values()], axis=0)
+    free = world.walkable.buffer(-0.5)
+    best_key: tuple[int, float] | None = None
+    best_pose = None
+    for r in (0.0, 2.0, 4.0, 6.0, 8.0):
+        for a in np.linspace(0, 2 * np.pi, 8, endpoint=False) if r else [0.0]:
+            xy = hub + r * np.array([np.cos(a), np.sin(a)])
+            if free.is_empty or not free.contains(Point(*xy)):
+                continue
+            toward = float(np.arctan2(*(target - xy)[::-1])) if np.linalg.norm(target - xy) > 0.5 else float(a + np.pi)
+            for dyaw in np.radians([-45, -20, 0, 20, 45, 180]):
+                pose = _pose(np.array([xy[0], xy[1], height_m]), toward + dyaw, np.radians(-14), 0.0)
+                res = renderer.render(small, pose)
+                vis = _visible_options(res.depth, pose, small, points, margin=4)
+                key = (len(vis), float(np.ptp([u for u, _ in vis.values()])) if vis else 0.0)
+                if best_key is None or key > best_key:
+                    best_key, best_pose = key, pose
+    assert best_pose is not None, "the hub itself is always a candidate position"
+    return best_pose
+
+
+def _walk_to(start: np.ndarray, goal: np.ndarray, count: int) -> np.ndarray:
+    """``count`` poses from ``start`` to ``goal`` (position linear, rotation by yaw/pitch)."""
+    def angles(pose: np.ndarray) -> tuple[float, float]:
+        f = pose[:3, 2]
+        return float(np.arctan2(f[1], f[0])), float(np.arcsin(np.clip(f[2], -1, 1)))
+
+    (y0, p0), (y1, p1) = angles(start), angles(goal)
+    dy = (y1 - y0 + np.pi) % (2 * np.pi) - np.pi
+    out = []
+    for s in np.linspace(0.0, 1.0, count + 1)[1:]:
+        eye = start[:3, 3] + (goal[:3, 3] - start[:3, 3]) * s
+        out.append(_pose(eye, y0 + dy * s, p0 + (p1 - p0) * s, 0.0))
+    return np.stack(out)
+
+
+def record_scenario(world: World, out_dir: str | Path, *, seed: int, config: RecordConfig | None = None) -> RecordedScenario:
+    """Render and write one scenario (see the module docstring). Deterministic in ``seed``."""
+    cfg = config or RecordConfig()
+    out_dir = Path(out_dir)
+    rng = np.random.default_rng([seed, 7])
+    k = default_intrinsics(cfg.width, cfg.height, cfg.hfov_deg)
+    path = handheld_trajectory(world, rng=np.random.default_rng([seed, 1]))
+    renderer = Renderer(world)
+    lidar = LidarModel()
+    points = option_points(world, depth_m=cfg.option_depth_m)
+    # The recording ends by walking to a view of the whole junction, where the query is asked.
+    walk = max(1, min(cfg.query_walk_frames, cfg.frames - 2))
+    times = path.frame_times(cfg.frames - walk)
+    true_poses = path.poses_at(times)
+    height = float(np.median(true_poses[:, 2, 3]))
+    query_pose = _query_view(world, renderer, k, points, height)
+    walk_poses = _walk_to(true_poses[-1], query_pose, walk)
+    dist = float(np.linalg.norm(query_pose[:3, 3] - true_poses[-1, :3, 3]))
+    step = max(dist / cfg.walk_speed_m_s, 2.0) / walk
+    times = np.concatenate([times, times[-1] + step * np.arange(1, walk + 1)])
+    true_poses = np.concatenate([true_poses, walk_poses])
+    stored = apply_drift(true_poses, DriftModel(), np.random.default_rng([seed, 2])) if cfg.drift else true_poses
+    instances: dict[int, dict[str, object]] = {}
+    best: tuple[int, int, dict[int, tuple[float, float]]] | None = None
+    annotations = AnnotationWriter(out_dir)
+    with ScenarioWriter(out_dir, intrinsics=k) as writer:
+        for i, (t, pose, pose_stored) in enumerate(zip(times, true_poses, stored, strict=True)):
+            res = renderer.render(k, pose, rng=rng if cfg.image_noise > 0 else None, noise_sigma=cfg.image_noise)
+            if cfg.depth == "lidar":
+                depth, conf = lidar_depth(res.depth, lidar, rng)
+            else:
+                depth, conf = res.depth.astype(np.float32), np.where(res.depth > 0, 2, 0).astype(np.uint8)
+            writer.write_frame(
+                Frame(index=i, timestamp=round(float(t), 6), rgb=res.rgb, intrinsics=k, world_from_camera=pose_stored,
+                      depth=depth, confidence=conf)
+            )
+            ids = res.instance_ids
+            annotations.write_mask(i, ids)
+            for iid in np.unique(ids).tolist():
+                if iid and iid not in instances:
+                    ref = decode_instance(int(iid))
+                    info: dict[str, object] = {"kind": ref.kind.value, "object_id": ref.object_id}
+                    if ref.kind is InstanceKind.STRUCTURE and ref.object_id is not None:
+                        info["class"] = world.structures[ref.object_id].structure_class.value
+                    instances[int(iid)] = info
+            if i == len(times) - 1:
+                best = (i, 0, _visible_options(res.depth, pose, k, points))
+        imu_t = np.arange(0.0, float(times[-1]) + 1e-9, 1.0 / IMU_RATE_HZ)
+        in_path = imu_t <= path.duration_s
+        imu_poses = path.poses_at(imu_t)
+        # Over the final walk, hold the nearest frame pose (piecewise; IMU there is coarse).
+        later = np.searchsorted(times, imu_t[~in_path]).clip(0, len(times) - 1)
+        imu_poses[~in_path] = true_poses[later]
+        accel, gyro = synthesize_imu(imu_t, imu_poses, np.random.default_rng([seed, 3]))
+        writer.write_imu(ImuData(timestamps=np.round(imu_t, 6), accel=accel, gyro=gyro))
+        queries, option_branches, query_frame = _make_query(world, best, cfg.max_options)
+        if option_branches:
+            writer.write_query(
+                Query(options=tuple(QueryOption(letter=l, point_uv=best[2][b], frame_id=query_frame)  # type: ignore[index]
+                                    for l, b in option_branches.items()))
+            )
+    annotations.write_instances(env_type=world.env.value, instances=instances, world=world.to_json_dict(), queries=queries)
+    return RecordedScenario(path=out_dir, frames=cfg.frames, query_frame=query_frame, queries=tuple(queries),
+                            option_branches=option_branches)
+
+
+def _make_query(
+    world: World, best: tuple[int, int, dict[int, tuple[float, float]]] | None, max_options: int
+) -> tuple[list[QueryTruth], dict[str, int], int | None]:
+    if best is None or len(best[2]) < 2:
+        return [], {}, None
+    frame, _, visible = best
+    # Keep the branches that signs send people to first, then the others, up to max_options.
+    named = {r.branch_id for s in world.signs for r in s.rows if r.branch_id is not None}
+    chosen = sorted(visible, key=lambda b: (b not in named, b))[:max_options]
+    chosen.sort(key=lambda b: visible[b][0])  # letters left to right in the image
+    option_branches = {string.ascii_uppercase[i]: b for i, b in enumerate(chosen)}
+    letter_of = {b: l for l, b in option_branches.items()}
+    queries = []
+    seen: set[str] = set()
+    for sign in world.signs:
+        for row in sign.rows:
+            if row.branch_id is None or row.branch_id not in letter_of or row.location in seen:
+                continue
+            seen.add(row.location)
+            queries.append(QueryTruth(destination=row.location, answer=letter_of[row.branch_id], sign_id=sign.id,
+                                      instruction=row.instruction.value, branch_id=row.branch_id))
+    return queries, option_branches, frame
