@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from scenes import make_frames, write_scenario
@@ -70,3 +71,57 @@ def test_strict_turns_convention_warning_into_error(scenario_dir: Path, capsys: 
 def test_console_script_runs() -> None:
     out = subprocess.run([sys.executable, "-m", "signscene.cli", "--version"], capture_output=True, text=True, check=True)
     assert out.stdout.startswith("signscene ")
+
+
+@pytest.fixture(scope="module")
+def sim_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("cli") / "sim"
+    assert main(["-q", "sim", "--out", str(root), "--env", "hospital_b", "--scenarios-per-env", "1",
+                 "--tasks-per-env", "0", "--size", "320x240", "--frames", "16", "--jobs", "1", "--seed", "2"]) == 0
+    return root
+
+
+def test_sim_build_ground_end_to_end(sim_root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from signscene.io.annotations import read_annotations
+
+    scenario = sim_root / "E1" / "S1"
+    assert (sim_root / "sim.json").exists() and (scenario / "VQA" / "query.json").exists()
+    capsys.readouterr()
+    out = tmp_path / "s1.signscene"
+    assert main(["-q", "build", str(scenario), "--out", str(out), "--signs", "annotations", "--paths", "annotations",
+                 "--parser", "none", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["frames"] == 16 and summary["signs"] and summary["path_voxels"] > 100
+    assert {"id", "position", "normal", "cues"} <= set(summary["signs"][0])
+    ann = read_annotations(scenario)
+    from signscene.sim.world import World
+
+    world = World.from_json_dict(ann.world)
+    truth = world.signs[0].centre
+    assert min(np.linalg.norm(np.array(s["position"]) - truth) for s in summary["signs"]) < 0.3
+
+    # Ground with the true cues attached (parsing is tested on its own): the answer is a map label.
+    from signscene.scene import SignScene
+    from signscene.types import Cue
+
+    scene = SignScene.load(out)
+    nearest = min(scene.signs, key=lambda s: np.linalg.norm(s.position - truth))
+    cues = tuple(Cue(location=r.location, instruction=r.instruction) for r in world.signs[0].rows)
+    scene = scene.with_signs(tuple(s.with_cues(cues, ()) if s.id == nearest.id else s for s in scene.signs))
+    scene.save(out)
+    goal = ann.queries[0].destination
+    png = tmp_path / "map.png"
+    assert main(["ground", str(out), "--goal", goal, "--render", str(png), "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["matched"]["location"] == goal and result["matched"]["score"] == 100.0
+    assert png.exists()
+    if result["answer"] is not None:
+        assert result["answer"] in {c["label"] for c in result["candidates"]} and len(result["subgoal"]) == 3
+    assert main(["ground", str(out), "--goal", "Nowhere At All"]) == 0
+    assert "not on any sign" in capsys.readouterr().out
+
+
+def test_backends_lists_every_role(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["backends", "--json"]) == 0
+    roles = {b["role"] for b in json.loads(capsys.readouterr().out)}
+    assert roles == {"signs", "structures", "paths", "depth"}

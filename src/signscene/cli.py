@@ -7,6 +7,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+
+import numpy as np
 import logging
 import sys
 from collections.abc import Callable, Sequence
@@ -54,6 +57,138 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _progress(total: int, desc: str, quiet: bool):  # type: ignore[no-untyped-def]
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="frame", disable=quiet or None, file=sys.stderr, leave=False)
+
+
+def _cmd_backends(args: argparse.Namespace) -> int:
+    from signscene.perception.registry import list_backends
+
+    infos = list_backends()
+    if args.json:
+        print(json.dumps([{"role": str(i.role), "name": i.name, "available": i.available, "extra": i.extra,
+                           "reason": i.reason, "description": i.description} for i in infos], indent=2))
+        return 0
+    for i in infos:
+        state = "yes" if i.available else f"no ({i.reason})"
+        print(f"{str(i.role):<11} {i.name:<14} available: {state:<8}  {i.description}")
+    return 0
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    from signscene.build import BuildConfig, build_scene
+    from signscene.io import open_scenario
+
+    scenario = open_scenario(
+        args.scenario, camera_convention=args.camera_convention, strict=args.strict, bad_poses="raise" if args.strict else "skip"
+    )
+    structures = args.structures
+    if structures == "auto":
+        structures = "annotations" if scenario.annotations_dir is not None else None
+        if structures is None:
+            log.info("no structure detector for real data without --structures; building without structures")
+    elif structures == "none":
+        structures = None
+    config = BuildConfig(signs=args.signs, structures=structures, paths=args.paths, depth=args.depth, stride=args.stride)
+    parse_signs = None
+    if args.parser != "none":
+        from signscene.understand import make_scene_parser
+
+        parse_signs = make_scene_parser(args.parser, vlm_spec=args.vlm)
+    frames = len(range(0, len(scenario), args.stride))
+    with _progress(frames, "build", args.quiet or args.json) as bar:
+        scene = build_scene(scenario, config, parse_signs=parse_signs, on_frame=lambda n: bar.update(1), strict=args.strict)
+    scene.save(args.out)
+    summary = scene.summary()
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    print(f"built {args.out} from {summary['frames']} frames of {scenario.root}")
+    for sign in summary["signs"]:
+        cues = ", ".join(f"{c['location']} -> {c['instruction']}" for c in sign["cues"]) or "no cues"
+        print(f"  sign {sign['id']} at {sign['position']} facing {sign['normal']}, {sign['observations']} obs: {cues}")
+    for st in summary["structures"]:
+        print(f"  {st['class']} {st['id']} at {st['center']} size {st['size']} yaw {st['yaw']:.2f} score {st['score']:.2f}")
+    print(f"  {summary['path_voxels']} path voxels")
+    if summary["skipped"]:
+        print("  skipped: " + ", ".join(f"{k} x{v}" for k, v in summary["skipped"].items()))
+    return 0
+
+
+def _cmd_ground(args: argparse.Namespace) -> int:
+    from signscene.reason.ground import ground
+    from signscene.scene import SignScene
+
+    scene = SignScene.load(args.scene)
+    if args.reasoner == "vlm":
+        from signscene.reason.vlm import VLMReasoner
+        from signscene.vlm import create_vlm
+
+        reasoner = VLMReasoner(create_vlm(args.vlm))
+    else:
+        from signscene.reason.geometric import GeometricReasoner
+
+        reasoner = GeometricReasoner()
+    result = ground(scene, args.goal, reasoner, threshold=args.threshold)
+    if args.render and result.topdown is not None:
+        result.topdown.save_png(args.render)
+    if args.json:
+        print(json.dumps(result.to_json_dict(), indent=2))
+        return 0
+    if result.matched is None:
+        print(f"{args.goal!r} is not on any sign (best match below {args.threshold:g})")
+        return 0
+    m = result.matched
+    print(f"goal      {args.goal!r} matched {m.location!r} on sign {m.sign_id} (score {m.score:.0f})")
+    print(f"sign says {m.instruction.value}")
+    if result.answer is None:
+        print(f"answer    none: {result.failures[0]['message'] if result.failures else 'no decision'}")
+    else:
+        print(f"answer    {result.answer}{' (tie)' if result.decision and result.decision.tie else ''}: {result.decision.reason if result.decision else ''}")
+        sub = result.subgoal
+        assert sub is not None
+        print(f"subgoal   [{sub[0]:.2f}, {sub[1]:.2f}, {sub[2]:.2f}] (world), heading {np.degrees(result.heading_rad or 0):.0f} deg")
+    if args.render:
+        print(f"render    {args.render}")
+    return 0
+
+
+def _cmd_sim(args: argparse.Namespace) -> int:
+    from signscene.sim.dataset import DatasetConfig, simulate_dataset
+    from signscene.sim.record import RecordConfig
+
+    try:
+        width, height = (int(v) for v in args.size.lower().split("x"))
+    except ValueError:
+        print(f"signscene sim: error: --size must look like 640x480, got {args.size!r}", file=sys.stderr)
+        return 2
+    config = DatasetConfig(
+        seed=args.seed,
+        envs=args.envs,
+        scenarios_per_env=args.scenarios_per_env,
+        tasks_per_env=args.tasks_per_env,
+        env_types=tuple(args.env or ()),
+        record=RecordConfig(width=width, height=height, frames=args.frames, depth=args.depth),
+    )
+    total = len(config.types()) * config.scenarios_per_env
+    from tqdm import tqdm
+
+    with tqdm(total=total, desc="simulate", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
+        meta = simulate_dataset(args.out, config, jobs=args.jobs, on_scenario=lambda n: bar.update(1))
+    from signscene.io.summary import summarize
+
+    summary = summarize(args.out).to_json_dict()["totals"]
+    assert isinstance(summary, dict)
+    print(
+        f"wrote {args.out}: {summary['environments']} environments ({', '.join(meta['environments'].values())}), "  # type: ignore[union-attr]
+        f"{summary['scenarios']} scenarios, {summary['tasks']} tasks, {summary['frames']} frames"
+    )
+    print(f"next: signscene info {args.out}   |   signscene build {args.out}/E1/S1 --out s1.signscene")
+    return 0
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     print(
         "signscene demo is not built yet. When it is, it will simulate a small dataset (a few scenarios of\n"
@@ -97,6 +232,79 @@ def build_parser() -> argparse.ArgumentParser:
         help="camera axes of the poses in odometry.csv (default: opencv)",
     )
     info.set_defaults(func=_cmd_info)
+
+    backends = sub.add_parser(
+        "backends",
+        help="list perception backends and whether each is available here",
+        description="List every perception backend (signs, structures, paths, depth) with its availability.",
+    )
+    backends.add_argument("--json", action="store_true", help="print JSON")
+    backends.set_defaults(func=_cmd_backends)
+
+    build = sub.add_parser(
+        "build",
+        help="build a SignScene (.signscene) from a scenario",
+        description=(
+            "Run perception on a scenario's frames and fuse signs (6-DoF pose, best views, cues), "
+            "navigational structures (oriented boxes) and traversable paths (voxels) into one .signscene file."
+        ),
+        epilog="Example: signscene build data/E1/S1 --out s1.signscene --json",
+    )
+    build.add_argument("scenario", help="scenario folder (SiGNgapore layout)")
+    build.add_argument("--out", required=True, help="output .signscene file")
+    build.add_argument("--signs", default="ocr", help="sign detector (see `signscene backends`; default: ocr)")
+    build.add_argument(
+        "--structures", default="auto",
+        help="structure detector, 'none', or 'auto' (annotations for simulated data, else none)",
+    )
+    build.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
+    build.add_argument("--depth", default=None, help="depth estimator (default: the sensor depth at its own resolution)")
+    build.add_argument("--parser", default="offline", help="sign parser: offline, vlm, agrawal, reasonnav, none (default: offline)")
+    build.add_argument("--vlm", default=None, help="VLM spec for --parser vlm, e.g. gemini:gemini-2.5-pro (or SIGNSCENE_VLM)")
+    build.add_argument("--stride", type=int, default=1, help="use every n-th frame (default: 1)")
+    build.add_argument("--camera-convention", choices=["opencv", "opengl"], default="opencv", help="camera axes of the stored poses")
+    build.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    build.set_defaults(func=_cmd_build)
+
+    grd = sub.add_parser(
+        "ground",
+        help="ground a goal in a SignScene: matched sign, instruction, answer, 3D subgoal",
+        description=(
+            "Match the goal against the signs' locations (fuzzy, WRatio >= threshold), render the sign-centric map "
+            "around the matched sign, choose a frontier letter or structure, and print the 3D subgoal."
+        ),
+        epilog='Example: signscene ground s1.signscene --goal "pharmacy" --render map.png',
+    )
+    grd.add_argument("scene", help=".signscene file from `signscene build`")
+    grd.add_argument("--goal", required=True, help="destination text, e.g. 'pharmacy'")
+    grd.add_argument("--reasoner", choices=["geometric", "vlm"], default="geometric", help="default: geometric (offline)")
+    grd.add_argument("--vlm", default=None, help="VLM spec for --reasoner vlm, e.g. openai:gpt-5 (or SIGNSCENE_VLM)")
+    grd.add_argument("--threshold", type=float, default=90.0, help="match score threshold, 0..100 (default: 90)")
+    grd.add_argument("--render", default=None, help="write the rendered map to this PNG")
+    grd.add_argument("--json", action="store_true", help="print one JSON object")
+    grd.set_defaults(func=_cmd_ground)
+
+    sim = sub.add_parser(
+        "sim",
+        help="simulate a dataset in the SiGNgapore layout (worlds, signs, frames, queries, tasks)",
+        description=(
+            "Generate procedural sign-navigation worlds of the paper's nine environment types, record a hand-held "
+            "RGB-D trajectory around each junction's sign, and write scenarios with queries, simulator ground truth "
+            "(annotations/) and task graphs. Same seed, same bytes."
+        ),
+        epilog="Example: signscene sim --out data/sim --envs 9 --scenarios-per-env 4  (the benchmark size, ~5 min)",
+    )
+    sim.add_argument("--out", required=True, help="dataset root to write")
+    sim.add_argument("--seed", type=int, default=0, help="master seed (default: 0)")
+    sim.add_argument("--envs", type=int, default=9, help="number of environment types, in table 1 order (default: 9)")
+    sim.add_argument("--env", action="append", help="an explicit environment type (repeatable), e.g. --env mall_a")
+    sim.add_argument("--scenarios-per-env", type=int, default=4, help="default: 4")
+    sim.add_argument("--tasks-per-env", type=int, default=1, help="task graphs per environment, 3 scenarios each (default: 1)")
+    sim.add_argument("--size", default="640x480", help="RGB size WxH (default: 640x480)")
+    sim.add_argument("--frames", type=int, default=60, help="frames per scenario (default: 60)")
+    sim.add_argument("--depth", choices=["lidar", "dense"], default="lidar", help="iPhone-like 256x192 LiDAR (default) or dense")
+    sim.add_argument("--jobs", type=int, default=max(1, min(2, os.cpu_count() or 1)), help="parallel processes (default: 2)")
+    sim.set_defaults(func=_cmd_sim)
 
     demo = sub.add_parser(
         "demo",
