@@ -66,9 +66,11 @@ def test_option_of_each_query_lies_on_the_branch_the_sign_names(dataset: Path) -
             assert row.branch_id == q.branch_id and row.instruction.value == q.instruction
             option = sc.query.option(q.answer)
             lifted = lift_pixel(sc.frame_by_id(option.frame_id), option.point_uv)
-            # The lifted option (sensor depth + drifted pose) lands near the branch's option point.
-            truth = points[q.branch_id]
-            assert np.linalg.norm(lifted[:2] - truth[:2]) < 0.6, (n, q.destination)
+            # The lifted option (noisy low-resolution depth, drifted pose) lands near its branch's
+            # option point, nearer than to any other branch's.
+            dists = {b: float(np.linalg.norm(lifted[:2] - p[:2])) for b, p in points.items()}
+            limit = 2.0  # a floor point 4-8 m away seen in 256x192 depth at a grazing angle
+            assert min(dists, key=dists.get) == q.branch_id and dists[q.branch_id] < limit, (n, q.destination, dists)
 
 
 def test_sign_pose_matches_its_pixels(dataset: Path) -> None:

@@ -30,7 +30,7 @@ from signscene.instructions import Instruction
 from signscene.io.tasks import DEAD_END, TaskGraph, write_task
 from signscene.sim.envs import EnvType
 from signscene.sim.generate import generate_world
-from signscene.sim.record import RecordConfig, _query_view, _visible_options, default_intrinsics, option_points, record_scenario
+from signscene.sim.record import QUERY_VIEW_HEIGHT_M, RecordConfig, _query_view, _visible_options, default_intrinsics, option_points, record_scenario
 from signscene.sim.render import Renderer
 from signscene.sim.envs import env_spec
 from signscene.sim.world import BranchKind, SignRow, World
@@ -109,10 +109,12 @@ def _visible_rows(world: World, record: RecordConfig) -> list[SignRow]:
     k = default_intrinsics(record.width, record.height, record.hfov_deg)
     renderer = Renderer(world)
     points = option_points(world, depth_m=record.option_depth_m)
-    pose = _query_view(world, renderer, k, points, 1.5)
+    pose = _query_view(world, renderer, k, points, QUERY_VIEW_HEIGHT_M)
     visible = _visible_options(renderer.render(k, pose).depth, pose, k, points)
     rows = [r for r in world.signs[0].rows if r.branch_id is not None and r.branch_id in visible]
-    return sorted(rows, key=lambda r: (world.branches[r.branch_id].kind is not BranchKind.PATH, r.location))  # type: ignore[index]
+    # Path branches first, then long names (a task's destination replaces the name in place,
+    # so it must not be longer than the text it replaces).
+    return sorted(rows, key=lambda r: (world.branches[r.branch_id].kind is not BranchKind.PATH, -len(r.location), r.location))  # type: ignore[index]
 
 
 def _all_names(world: World) -> set[str]:
@@ -161,7 +163,11 @@ def plan_dataset(config: DatasetConfig) -> tuple[list[ScenarioPlan], list[TaskGr
                 steps.append(rows[0])
             end_row = next(r for r in worlds[chain[-1]].signs[0].rows if r.instruction is Instruction.LOCATIONAL)
             limit = min(len(r.location) for r in steps)
-            candidates = sorted(d for d in vocab.destinations if d not in used and len(d) <= max(limit, 6))
+            names = vocab.destinations + vocab.far
+            candidates = sorted(d for d in names if d not in used and len(d) <= limit)
+            if not candidates:  # fall back to the shortest unused names
+                unused = sorted((d for d in names if d not in used), key=lambda d: (len(d), d))
+                candidates = unused[:3]
             if not candidates:
                 raise ConfigError(f"no unused destination name for a task in {env.value}")
             rng = np.random.default_rng([config.seed, e, t])

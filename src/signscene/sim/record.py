@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from shapely.geometry import Point
+from shapely.geometry import LineString, Point
 
 from signscene.errors import ConfigError
 from signscene.geometry import invert, project_points, transform_points
@@ -34,6 +34,7 @@ from signscene.types import Frame, Intrinsics
 __all__ = ["RecordConfig", "RecordedScenario", "record_scenario", "default_intrinsics", "option_points"]
 
 IMU_RATE_HZ = 100.0
+QUERY_VIEW_HEIGHT_M = 1.5
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -60,7 +61,7 @@ class RecordConfig:
     drift: bool = True
     image_noise: float = 2.0
     max_options: int = 4
-    option_depth_m: float = 1.5
+    option_depth_m: float = 0.0
     query_walk_frames: int = 6
     walk_speed_m_s: float = 1.0
 
@@ -88,26 +89,25 @@ def default_intrinsics(width: int, height: int, hfov_deg: float) -> Intrinsics:
 
 
 def option_points(world: World, *, depth_m: float) -> dict[int, np.ndarray]:
-    """One 3D floor point per branch: ``depth_m`` into a path, or a structure's foot."""
+    """One 3D floor point per branch: ``depth_m`` past a path's entry, or a structure's foot."""
     points = {}
     for b in world.branches:
         if b.kind is BranchKind.STRUCTURE:
             points[b.id] = np.array(b.entry_point, dtype=np.float64)
             continue
-        line = np.array(b.centreline_xy, dtype=np.float64)
-        seg = np.linalg.norm(np.diff(line, axis=0), axis=1)
-        cum = np.concatenate([[0.0], np.cumsum(seg)])
-        entry = np.array(b.entry_point[:2])
-        s0 = cum[int(np.argmin(np.linalg.norm(line - entry, axis=1)))]
-        s = min(s0 + depth_m, cum[-1])
-        xy = np.array([np.interp(s, cum, line[:, 0]), np.interp(s, cum, line[:, 1])])
+        line = LineString(b.centreline_xy)
+        s = min(line.project(Point(b.entry_point[:2])) + depth_m, line.length)
+        at = line.interpolate(s)
+        xy = (at.x, at.y)
         points[b.id] = np.array([xy[0], xy[1], 0.0])
     return points
 
 
 def _visible_options(
-    frame_ids: np.ndarray, pose: np.ndarray, k: Intrinsics, points: dict[int, np.ndarray], margin: int = 24
+    depth: np.ndarray, pose: np.ndarray, k: Intrinsics, points: dict[int, np.ndarray], margin: float = 0.04
 ) -> dict[int, tuple[float, float]]:
+    """Image points of the option points seen unoccluded, ``margin`` (fraction of the width) from the border."""
+    margin = margin * k.width
     out = {}
     for bid, p in points.items():
         cam = transform_points(invert(pose), p[None])
@@ -116,7 +116,7 @@ def _visible_options(
         if not front[0] or not (margin <= u <= k.width - 1 - margin and margin <= v <= k.height - 1 - margin):
             continue
         ui, vi = int(round(u)), int(round(v))
-        d = float(frame_ids[vi, ui]) if frame_ids.ndim == 2 else 0.0
+        d = float(depth[vi, ui])
         if d <= 0 or abs(d - cam[0, 2]) > 0.15 * cam[0, 2]:
             continue  # occluded, or no valid depth there
         out[bid] = (round(float(u), 2), round(float(v), 2))
@@ -135,7 +135,7 @@ def _query_view(world: World, renderer: Renderer, k: Intrinsics, points: dict[in
     free = world.walkable.buffer(-0.5)
     best_key: tuple[int, float] | None = None
     best_pose = None
-    for r in (0.0, 2.0, 4.0, 6.0, 8.0):
+    for r in (0.0, 2.0, 4.0, 6.0, 8.0, 10.0):
         for a in np.linspace(0, 2 * np.pi, 8, endpoint=False) if r else [0.0]:
             xy = hub + r * np.array([np.cos(a), np.sin(a)])
             if free.is_empty or not free.contains(Point(*xy)):
@@ -144,7 +144,7 @@ def _query_view(world: World, renderer: Renderer, k: Intrinsics, points: dict[in
             for dyaw in np.radians([-45, -20, 0, 20, 45, 180]):
                 pose = _pose(np.array([xy[0], xy[1], height_m]), toward + dyaw, np.radians(-14), 0.0)
                 res = renderer.render(small, pose)
-                vis = _visible_options(res.depth, pose, small, points, margin=4)
+                vis = _visible_options(res.depth, pose, small, points)
                 key = (len(vis), float(np.ptp([u for u, _ in vis.values()])) if vis else 0.0)
                 if best_key is None or key > best_key:
                     best_key, best_pose = key, pose
@@ -181,8 +181,7 @@ def record_scenario(world: World, out_dir: str | Path, *, seed: int, config: Rec
     walk = max(1, min(cfg.query_walk_frames, cfg.frames - 2))
     times = path.frame_times(cfg.frames - walk)
     true_poses = path.poses_at(times)
-    height = float(np.median(true_poses[:, 2, 3]))
-    query_pose = _query_view(world, renderer, k, points, height)
+    query_pose = _query_view(world, renderer, k, points, QUERY_VIEW_HEIGHT_M)
     walk_poses = _walk_to(true_poses[-1], query_pose, walk)
     dist = float(np.linalg.norm(query_pose[:3, 3] - true_poses[-1, :3, 3]))
     step = max(dist / cfg.walk_speed_m_s, 2.0) / walk
