@@ -1,0 +1,102 @@
+"""Synthetic sign boards for the sign-understanding tests.
+
+:func:`draw_board` draws a board itself (our symbol artwork and DejaVu Sans Bold, like the
+simulator) and returns where every text and symbol is, so layout tests need no OCR.
+:func:`sim_texture` uses the simulator's renderer when it is importable, else falls back
+to :func:`draw_board`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from PIL import Image, ImageDraw, ImageFont
+
+from signscene.instructions import Instruction
+from signscene.symbols import draw_symbol, font_path
+from signscene.types import Cue
+
+Rgb = tuple[int, int, int]
+
+
+@dataclass
+class Board:
+    image: np.ndarray
+    text_boxes: list[tuple[float, float, float, float]]
+    symbol_boxes: list[tuple[float, float, float, float] | None]
+    size_m: tuple[float, float]
+
+
+def draw_board(
+    rows: Sequence[tuple[str, Instruction]],
+    *,
+    row_px: int = 40,
+    board: Rgb = (0, 70, 140),
+    ink: Rgb = (255, 255, 255),
+    header: Rgb = (0, 40, 90),
+    symbols_right: bool = False,
+    px_per_m: float = 200.0,
+) -> Board:
+    """A board: ``locational`` rows first on a header band, then one row per destination."""
+    font = ImageFont.truetype(str(font_path(bold=True)), size=round(0.58 * row_px))
+    margin = round(0.3 * row_px)
+    symbol_px = round(0.8 * row_px)
+    gap = round(0.25 * row_px)
+    widths = [int(font.getlength(text)) for text, _ in rows]
+    width = 2 * margin + symbol_px + gap + max(widths)
+    height = 2 * margin + row_px * len(rows)
+    image = Image.new("RGB", (width, height), board)
+    draw = ImageDraw.Draw(image)
+    headers = sum(1 for _, instr in rows if instr is Instruction.LOCATIONAL)
+    if headers:
+        draw.rectangle((0, 0, width, margin + headers * row_px), fill=header)
+    text_boxes, symbol_boxes = [], []
+    for k, (text, instr) in enumerate(rows):
+        centre = margin + k * row_px + row_px / 2
+        if instr is Instruction.LOCATIONAL:
+            x = margin
+            symbol_boxes.append(None)
+        else:
+            sx = width - margin - symbol_px if symbols_right else margin
+            sym = Image.fromarray(draw_symbol(instr, symbol_px, color=ink), "RGBA")
+            image.paste(sym, (sx, round(centre - symbol_px / 2)), sym)
+            symbol_boxes.append((sx, centre - symbol_px / 2, sx + symbol_px, centre + symbol_px / 2))
+            x = margin if symbols_right else margin + symbol_px + gap
+        draw.text((x, centre), text, font=font, fill=ink, anchor="lm")
+        x0, y0, x1, y1 = draw.textbbox((x, centre), text, font=font, anchor="lm")
+        # Text detectors return boxes larger than the ink (rapidocr's unclip: about 1.5x).
+        pad = 0.25 * (y1 - y0)
+        text_boxes.append((x0 - pad, y0 - pad, x1 + pad, y1 + pad))
+    return Board(
+        image=np.asarray(image, dtype=np.uint8).copy(),
+        text_boxes=text_boxes,
+        symbol_boxes=symbol_boxes,
+        size_m=(width / px_per_m, height / px_per_m),
+    )
+
+
+def sim_texture(
+    rows: Sequence[tuple[str, Instruction]], *, env: str = "hospital_a", px_per_m: float = 200.0
+) -> tuple[np.ndarray, tuple[float, float], tuple[Cue, ...]]:
+    """A board texture from the simulator's renderer (fallback: :func:`draw_board`)."""
+    truth = tuple(Cue(location=text, instruction=instr) for text, instr in rows)
+    try:
+        from signscene.sim.envs import Mount, env_spec
+        from signscene.sim.signs import board_size, render_sign_texture
+        from signscene.sim.world import SignBoard, SignRow
+    except ImportError:
+        b = draw_board(rows, row_px=round(0.18 * px_per_m), px_per_m=px_per_m)
+        return b.image, b.size_m, truth
+    style = env_spec(env).look.sign
+    sign_rows = tuple(
+        SignRow(location=text, instruction=instr, branch_id=None if instr is Instruction.LOCATIONAL else k)
+        for k, (text, instr) in enumerate(rows)
+    )
+    width, height = board_size(sign_rows, row_height_m=style.row_height_m, bold=style.bold)
+    sign = SignBoard(
+        id=0, mount=Mount.WALL, world_from_sign=np.eye(4), width_m=width, height_m=height, thickness_m=0.04,
+        rows=sign_rows, reader_branch_id=0, symbol_layout=style.symbol_layout,
+    )
+    return render_sign_texture(sign, style, px_per_m=px_per_m), (width, height), truth
