@@ -7,12 +7,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-
-import numpy as np
 import logging
+import os
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
 
 from signscene import __version__
 from signscene.errors import SignSceneError
@@ -57,6 +58,16 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_vlm_arguments(parser: argparse.ArgumentParser) -> None:
+    from signscene.vlm.registry import add_vlm_arguments as add
+
+    add(parser)
+
+
+def _vlm_options(args: argparse.Namespace) -> dict[str, object]:
+    return {"cache_path": args.cache_path, "no_cache": args.no_cache, "replay": args.replay}
+
+
 def _progress(total: int, desc: str, quiet: bool):  # type: ignore[no-untyped-def]
     from tqdm import tqdm
 
@@ -96,7 +107,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
     if args.parser != "none":
         from signscene.understand import make_scene_parser
 
-        parse_signs = make_scene_parser(args.parser, vlm_spec=args.vlm)
+        parse_signs = make_scene_parser(args.parser, vlm_spec=args.vlm, vlm_options=_vlm_options(args))
     frames = len(range(0, len(scenario), args.stride))
     with _progress(frames, "build", args.quiet or args.json) as bar:
         scene = build_scene(scenario, config, parse_signs=parse_signs, on_frame=lambda n: bar.update(1), strict=args.strict)
@@ -126,7 +137,7 @@ def _cmd_ground(args: argparse.Namespace) -> int:
         from signscene.reason.vlm import VLMReasoner
         from signscene.vlm import create_vlm
 
-        reasoner = VLMReasoner(create_vlm(args.vlm))
+        reasoner = VLMReasoner(create_vlm(args.vlm, **_vlm_options(args)))
     else:
         from signscene.reason.geometric import GeometricReasoner
 
@@ -189,15 +200,77 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_demo(args: argparse.Namespace) -> int:
-    print(
-        "signscene demo is not built yet. When it is, it will simulate a small dataset (a few scenarios of\n"
-        "different environment types and one task), run the whole offline pipeline (sign detection, parsing,\n"
-        "3D fusion, the sign-centric map, grounding), and write summary.json, report.md and the rendered maps\n"
-        f"to {args.out}. Until then: `signscene info PATH` summarises a dataset in the SiGNgapore layout.",
-        file=sys.stderr,
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from signscene.bench.run import BenchConfig, run_benchmark
+
+    config = BenchConfig(
+        method=args.method, signs=args.signs, paths=args.paths, structures=args.structures, parser=args.parser,
+        reasoner=args.reasoner, vlm=args.vlm, threshold=args.threshold, stride=args.stride,
+        vlm_options=_vlm_options(args),
     )
-    return 2
+    with tqdm(desc=f"bench {args.method}", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.update(1)
+
+        summary = run_benchmark(args.dataset, args.out, config, jobs=args.jobs, resume=args.resume, on_scenario=progress)
+    q, p, t = summary["queries"], summary["parsing"], summary["tasks"]
+    print(f"{summary['method']}: queries {q['correct']}/{q['total']} ({100 * q['accuracy']:.1f} %, Wilson 95 % "
+          f"{100 * q['wilson95'][0]:.1f}-{100 * q['wilson95'][1]:.1f} %), parsing {p['correct']}/{p['total']}, "
+          f"tasks {t['succeeded']}/{t['total']}")
+    print(f"report: {args.out}/report.md   summary: {args.out}/summary.json")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from signscene.bench.report import compare_runs
+
+    result = compare_runs(args.runs)
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"{'method':<12} {'queries':>10} {'acc %':>6} {'wilson95 %':>13} {'parsing':>9} {'tasks':>6}   paired vs first")
+    for r in result["runs"]:
+        q, d = r["queries"], r["paired_vs_first"]
+        print(f"{r['method']:<12} {q['correct']:>4}/{q['total']:<5} {100 * q['accuracy']:6.1f} "
+              f"{100 * q['wilson95'][0]:5.1f}-{100 * q['wilson95'][1]:5.1f}  {r['parsing']['correct']:>4}/{r['parsing']['total']:<4} "
+              f"{r['tasks']['succeeded']:>2}/{r['tasks']['total']:<3}  {d['difference']:+.3f} "
+              f"(+{d['only_this_correct']}/-{d['only_first_correct']}, McNemar p={d['mcnemar_p']:.3g})")
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    import time
+
+    from tqdm import tqdm
+
+    from signscene.bench.run import BenchConfig, run_benchmark
+    from signscene.sim.dataset import DatasetConfig, simulate_dataset
+    from signscene.sim.record import RecordConfig
+
+    out = Path(args.out)
+    data = out / "data"
+    t0 = time.perf_counter()
+    config = DatasetConfig(seed=args.seed, env_types=("hospital_a", "mall_b"), scenarios_per_env=3, tasks_per_env=1,
+                           record=RecordConfig(frames=24, query_walk_frames=4))
+    print(f"1/2 simulating 6 scenarios (hospital, mall) with a task each into {data}", file=sys.stderr)
+    with tqdm(total=6, desc="simulate", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
+        simulate_dataset(data, config, jobs=args.jobs, on_scenario=lambda n: bar.update(1))
+    print("2/2 offline pipeline: OCR sign boards, offline parser with temporal merge, seeded paths, fusion, "
+          "sign-centric maps, geometric reasoner", file=sys.stderr)
+    with tqdm(total=6, desc="bench", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
+        summary = run_benchmark(data, out, BenchConfig(), jobs=args.jobs, on_scenario=lambda d, t: bar.update(1))
+    q, p, t = summary["queries"], summary["parsing"], summary["tasks"]
+    print(f"SignScene demo finished in {time.perf_counter() - t0:.0f} s")
+    print(f"  grounding: {q['correct']}/{q['total']} queries answered correctly ({100 * q['accuracy']:.0f} %)")
+    print(f"  parsing:   {p['correct']}/{p['total']} signs read right for the location of interest")
+    print(f"  tasks:     {t['succeeded']}/{t['total']} multi-scenario tasks reached their destination")
+    print(f"  look at:   {out / 'report.md'} (tables, failures), {out / 'maps'}/ (sign-centric maps), "
+          f"{data}/E1/S1/images/ (frames)")
+    print(f"  next:      signscene ground {out / 'scenes' / 'E1_S1.signscene'} --goal \"<a place on the sign>\" --render map.png")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -260,10 +333,10 @@ def build_parser() -> argparse.ArgumentParser:
     build.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
     build.add_argument("--depth", default=None, help="depth estimator (default: the sensor depth at its own resolution)")
     build.add_argument("--parser", default="offline", help="sign parser: offline, vlm, agrawal, reasonnav, none (default: offline)")
-    build.add_argument("--vlm", default=None, help="VLM spec for --parser vlm, e.g. gemini:gemini-2.5-pro (or SIGNSCENE_VLM)")
     build.add_argument("--stride", type=int, default=1, help="use every n-th frame (default: 1)")
     build.add_argument("--camera-convention", choices=["opencv", "opengl"], default="opencv", help="camera axes of the stored poses")
     build.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    add_vlm_arguments(build)
     build.set_defaults(func=_cmd_build)
 
     grd = sub.add_parser(
@@ -278,10 +351,10 @@ def build_parser() -> argparse.ArgumentParser:
     grd.add_argument("scene", help=".signscene file from `signscene build`")
     grd.add_argument("--goal", required=True, help="destination text, e.g. 'pharmacy'")
     grd.add_argument("--reasoner", choices=["geometric", "vlm"], default="geometric", help="default: geometric (offline)")
-    grd.add_argument("--vlm", default=None, help="VLM spec for --reasoner vlm, e.g. openai:gpt-5 (or SIGNSCENE_VLM)")
     grd.add_argument("--threshold", type=float, default=90.0, help="match score threshold, 0..100 (default: 90)")
     grd.add_argument("--render", default=None, help="write the rendered map to this PNG")
     grd.add_argument("--json", action="store_true", help="print one JSON object")
+    add_vlm_arguments(grd)
     grd.set_defaults(func=_cmd_ground)
 
     sim = sub.add_parser(
@@ -306,12 +379,51 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--jobs", type=int, default=max(1, min(2, os.cpu_count() or 1)), help="parallel processes (default: 2)")
     sim.set_defaults(func=_cmd_sim)
 
+    bench = sub.add_parser(
+        "bench",
+        help="run the paper's benchmark (grounding queries, parsing, tasks) on a dataset",
+        description=(
+            "For every scenario and destination: build the SignScene, match, render, reason and choose one of the "
+            "query's options; also parse success (table 2) and the task graphs. Writes queries.jsonl and tasks.jsonl "
+            "as it goes, summary.json and report.md at the end."
+        ),
+        epilog="Example: signscene bench data/sim --out runs/signscene --jobs 2; then signscene compare runs/*",
+    )
+    bench.add_argument("dataset", help="dataset root (SiGNgapore layout)")
+    bench.add_argument("--out", required=True, help="output folder")
+    bench.add_argument("--method", choices=["signscene", "reasonnav", "no-temporal", "egocentric"], default="signscene")
+    bench.add_argument("--signs", default="ocr", help="sign detector (default: ocr)")
+    bench.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
+    bench.add_argument("--structures", default="auto", help="structure detector, auto or none (default: auto)")
+    bench.add_argument("--parser", default="offline", help="offline, vlm, agrawal, reasonnav (default: offline)")
+    bench.add_argument("--reasoner", choices=["geometric", "vlm"], default="geometric")
+    bench.add_argument("--threshold", type=float, default=90.0, help="location match threshold (default: 90)")
+    bench.add_argument("--stride", type=int, default=1, help="use every n-th frame")
+    bench.add_argument("--jobs", type=int, default=1, help="parallel processes; results do not depend on it")
+    bench.add_argument("--resume", action="store_true", help="skip scenarios and tasks already in DIR")
+    add_vlm_arguments(bench)
+    bench.set_defaults(func=_cmd_bench)
+
+    cmp_ = sub.add_parser(
+        "compare", help="compare benchmark runs side by side with the paired difference",
+        description="Print methods side by side; differences are paired per query against the first run (McNemar).",
+    )
+    cmp_.add_argument("runs", nargs="+", help="benchmark output folders")
+    cmp_.add_argument("--json", action="store_true")
+    cmp_.set_defaults(func=_cmd_compare)
+
     demo = sub.add_parser(
         "demo",
-        help="run the offline end-to-end demo (not built yet: says what it will do)",
-        description="Simulate a small dataset and run the whole offline pipeline on it.",
+        help="simulate a small dataset and run the whole offline pipeline on it (about 2 minutes)",
+        description=(
+            "Simulate six scenarios (a hospital and a mall, each with a three-scenario task), then run the offline "
+            "pipeline and the benchmark on them: no weights, no API key. Writes summary.json, report.md, the maps "
+            "and the built scenes to --out."
+        ),
     )
     demo.add_argument("--out", default="demo-out", help="output folder (default: demo-out)")
+    demo.add_argument("--seed", type=int, default=0, help="simulation seed (default: 0)")
+    demo.add_argument("--jobs", type=int, default=max(1, min(2, os.cpu_count() or 1)), help="parallel processes (default: 2)")
     demo.set_defaults(func=_cmd_demo)
     return parser
 

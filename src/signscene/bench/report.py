@@ -1,0 +1,136 @@
+"""Benchmark summaries (``summary.json``), human reports (``report.md``), and comparisons."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter, defaultdict
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from signscene.bench.stats import mcnemar_exact, wilson_interval
+
+__all__ = ["summarize_run", "write_report", "compare_runs", "load_run"]
+
+
+def _num(name: str) -> tuple[int, str]:
+    digits = "".join(ch for ch in name if ch.isdigit())
+    return (int(digits) if digits else 0, name)
+
+
+def summarize_run(records: list[dict[str, Any]], tasks: list[dict[str, Any]], config: Any, *, dataset: str) -> dict[str, Any]:
+    correct = sum(bool(r["correct"]) for r in records)
+    total = len(records)
+    lo, hi = wilson_interval(correct, total)
+    by_env: dict[str, dict[str, int]] = {}
+    by_scenario: dict[str, dict[str, int]] = {}
+    for r in records:
+        for table, key in ((by_env, r["env"]), (by_scenario, f"{r['env']}/{r['scenario']}")):
+            entry = table.setdefault(key, {"correct": 0, "total": 0})
+            entry["total"] += 1
+            entry["correct"] += int(bool(r["correct"]))
+    parsed = [r for r in records if r.get("parse_correct") is not None]
+    succeeded = [t for t in tasks if t["succeeded"]]
+    return {
+        "method": config.method,
+        "config": asdict(config),
+        "dataset": dataset,
+        "queries": {"correct": correct, "total": total, "accuracy": round(correct / total, 4) if total else 0.0,
+                    "wilson95": [round(lo, 4), round(hi, 4)]},
+        "by_env": dict(sorted(by_env.items(), key=lambda kv: _num(kv[0]))),
+        "by_scenario": dict(sorted(by_scenario.items(), key=lambda kv: tuple(_num(p) for p in kv[0].split("/")))),
+        "parsing": {"correct": sum(bool(r["parse_correct"]) for r in parsed), "total": len(parsed)},
+        "failure_stages": dict(sorted(Counter(r.get("failure_stage") for r in records if not r["correct"]).items(), key=lambda kv: str(kv[0]))),
+        "tasks": {"succeeded": len(succeeded), "total": len(tasks),
+                  "mean_steps": round(sum(t["steps"] for t in succeeded) / len(succeeded), 3) if succeeded else None},
+    }
+
+
+def write_report(out: Path, records: list[dict[str, Any]], tasks: list[dict[str, Any]], summary: dict[str, Any]) -> None:
+    q = summary["queries"]
+    lines = [
+        f"# SignScene benchmark: `{summary['method']}`",
+        "",
+        f"Dataset `{summary['dataset']}`. Configuration: "
+        + ", ".join(f"{k}={v}" for k, v in summary["config"].items() if v is not None) + ".",
+        "",
+        f"**Queries: {q['correct']}/{q['total']} ({100 * q['accuracy']:.1f} %), Wilson 95 % "
+        f"[{100 * q['wilson95'][0]:.1f}, {100 * q['wilson95'][1]:.1f}] %.**",
+        "",
+        "## Grounding per scenario (paper table 1 layout)",
+        "",
+    ]
+    per_env: dict[str, list[tuple[str, dict[str, int]]]] = defaultdict(list)
+    for key, v in summary["by_scenario"].items():
+        env, sc = key.split("/")
+        per_env[env].append((sc, v))
+    header = ["environment", *("scenarios k/n",), "environment k/n"]
+    lines += ["| " + " | ".join(header) + " |", "|---|---|---|"]
+    for env, items in per_env.items():
+        cells = " ".join(f"{sc} {v['correct']}/{v['total']}" for sc, v in items)
+        e = summary["by_env"][env]
+        lines.append(f"| {env} | {cells} | {e['correct']}/{e['total']} |")
+    lines.append(f"| **all** | | **{q['correct']}/{q['total']}** |")
+    p = summary["parsing"]
+    lines += [
+        "",
+        "## Parsing of the location of interest (paper table 2)",
+        "",
+        f"{p['correct']}/{p['total']} queries whose matched location carries the true instruction "
+        f"(parser `{summary['config']['parser']}`, {summary['config']['max_views']} view(s) merged).",
+        "",
+        "## Where the wrong answers come from",
+        "",
+        "| stage | queries |",
+        "|---|---|",
+    ]
+    lines += [f"| {stage} | {n} |" for stage, n in summary["failure_stages"].items()]
+    t = summary["tasks"]
+    lines += ["", "## Tasks (the authors' interactive harness)", "",
+              f"{t['succeeded']}/{t['total']} succeeded" + (f", mean {t['mean_steps']} steps." if t["mean_steps"] else "."), ""]
+    if tasks:
+        lines += ["| task | destination | result | steps | actions |", "|---|---|---|---|---|"]
+        lines += [f"| {r['key']} | {r['destination']} | {'ok' if r['succeeded'] else r['reason']} | {r['steps']} | {' '.join(r['actions'])} |"
+                  for r in tasks]
+    failures = [r for r in records if not r["correct"]]
+    lines += ["", "## Failures", ""]
+    if not failures:
+        lines.append("None.")
+    for r in failures:
+        link = f" [map]({r['map_png']})" if r.get("map_png") else ""
+        why = r.get("reason") or (r["failures"][0]["message"] if r.get("failures") else "")
+        lines.append(
+            f"- {r['env']}/{r['scenario']} **{r['destination']}**: answered {r['answer']}, truth {r['truth']}; "
+            f"stage {r.get('failure_stage')}; sign said {r.get('instruction')} (truth {r.get('truth_instruction')}); {why}{link}"
+        )
+    (out / "report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def load_run(path: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+    out = Path(path)
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    records = {}
+    for line in (out / "queries.jsonl").read_text(encoding="utf-8").splitlines():
+        if line.strip():
+            rec = json.loads(line)
+            records[rec["key"]] = rec
+    return summary, records
+
+
+def compare_runs(paths: list[str | Path]) -> dict[str, Any]:
+    """Methods side by side, with the paired difference against the first run."""
+    runs = [load_run(p) for p in paths]
+    base_summary, base = runs[0]
+    rows = []
+    for (summary, recs), path in zip(runs, paths, strict=True):
+        common = sorted(set(base) & set(recs))
+        only_base = sum(base[k]["correct"] and not recs[k]["correct"] for k in common)
+        only_this = sum(recs[k]["correct"] and not base[k]["correct"] for k in common)
+        rows.append({
+            "run": str(path), "method": summary["method"], "queries": summary["queries"],
+            "parsing": summary["parsing"], "tasks": summary["tasks"],
+            "paired_vs_first": {"common": len(common), "only_first_correct": only_base, "only_this_correct": only_this,
+                                "difference": round((only_this - only_base) / len(common), 4) if common else 0.0,
+                                "mcnemar_p": round(mcnemar_exact(only_base, only_this), 6)},
+        })
+    return {"first": str(paths[0]), "runs": rows}

@@ -1,0 +1,316 @@
+"""The benchmark runner: per-query grounding (paper table 1), parsing (table 2), tasks.
+
+For each scenario: build the SignScene the method prescribes, save it, and answer every query
+of that scenario: match the destination, render, reason, lift the query's options to 3D and
+choose the one nearest the subgoal. Records go to ``queries.jsonl`` as each scenario finishes
+(a crash loses nothing; ``resume`` skips scenarios already there); scenarios run in parallel
+processes and the records do not depend on how many.
+
+Methods:
+
+* ``signscene``: the full map from every frame, signs parsed from their best views and merged.
+* ``no-temporal``: the same, but each sign parsed from its single best view.
+* ``reasonnav``: ReasonNav as the paper describes it: four cardinal directions only, paths
+  from geometry alone, and the decision made right after the sign is read, from the frames
+  seen up to then (no exploration of the rest of the scenario).
+* ``egocentric``: no map: only the single frame that shows the sign best.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import re
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from signscene.bench.queries import BenchQuery, collect_queries
+from signscene.build import BuildConfig, build_scene
+from signscene.errors import ConfigError, SignSceneError
+from signscene.io import open_dataset, open_scenario
+from signscene.io.signgapore import Scenario
+from signscene.reason.ground import choose_option, ground, lift_pixel
+from signscene.scene import SignScene
+
+__all__ = ["METHODS", "BenchConfig", "run_benchmark", "scene_path", "slug"]
+
+log = logging.getLogger(__name__)
+
+METHODS = ("signscene", "no-temporal", "reasonnav", "egocentric")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class BenchConfig:
+    """One benchmark configuration (recorded in ``summary.json``).
+
+    Attributes:
+        method: one of :data:`METHODS`.
+        signs: sign detector.
+        paths: path segmenter (``reasonnav`` forces ``geometric``).
+        structures: structure detector, ``auto`` (annotations where present) or ``none``.
+        parser: sign parser (``reasonnav`` forces its own vocabulary).
+        reasoner: ``geometric`` or ``vlm``.
+        vlm: VLM spec for VLM parsing/reasoning.
+        threshold: location match threshold (0..100).
+        stride: use every n-th frame.
+        max_views: views parsed per sign (``no-temporal``: 1).
+    """
+
+    method: str = "signscene"
+    signs: str = "ocr"
+    paths: str = "seeded"
+    structures: str = "auto"
+    parser: str = "offline"
+    reasoner: str = "geometric"
+    vlm: str | None = None
+    threshold: float = 90.0
+    stride: int = 1
+    max_views: int = 3
+    vlm_options: dict[str, Any] = field(default_factory=dict)
+    """``cache_path``, ``no_cache``, ``replay`` for the VLM (never a key)."""
+
+    def effective(self) -> BenchConfig:
+        if self.method not in METHODS:
+            raise ConfigError(f"unknown method {self.method!r}; choose one of {', '.join(METHODS)}")
+        if self.method == "reasonnav":
+            return replace(self, paths="geometric", parser="reasonnav")
+        if self.method == "no-temporal":
+            return replace(self, max_views=1)
+        return self
+
+
+def slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9]+", "-", text).strip("-").lower()[:60] or "x"
+
+
+def scene_path(out_dir: Path, env: str, scenario: str) -> Path:
+    return out_dir / "scenes" / f"{env}_{scenario}.signscene"
+
+
+def _reasoner(config: BenchConfig):  # type: ignore[no-untyped-def]
+    if config.reasoner == "vlm":
+        from signscene.reason.vlm import VLMReasoner
+        from signscene.vlm import create_vlm
+
+        return VLMReasoner(create_vlm(config.vlm, **config.vlm_options))
+    from signscene.reason.geometric import GeometricReasoner
+
+    return GeometricReasoner()
+
+
+def _first_read_frame(scene: SignScene) -> int | None:
+    views = [v.frame_index for s in scene.signs for v in s.views]
+    return min(views) if views else None
+
+
+def build_for_method(scenario: Scenario, config: BenchConfig) -> SignScene:
+    """The SignScene a method gets to see for this scenario."""
+    from signscene.understand import make_scene_parser
+
+    structures = config.structures
+    if structures == "auto":
+        structures = "annotations" if scenario.annotations_dir is not None else None
+    elif structures == "none":
+        structures = None
+    build = BuildConfig(signs=config.signs, structures=structures, paths=config.paths, stride=config.stride)
+    parse = make_scene_parser(config.parser, vlm_spec=config.vlm, vlm_options=config.vlm_options, max_views=config.max_views)
+    if config.method in ("signscene", "no-temporal"):
+        return build_scene(scenario, build, parse_signs=parse)
+    full = build_scene(scenario, build)
+    if config.method == "reasonnav":
+        # Decide right after the sign is first read well: frames up to then, nothing later.
+        first = _first_read_frame(full)
+        if first is None:
+            return parse(full, scenario)
+        upto = scenario.position_of(first)
+        partial = _SubScenario(scenario, list(range(0, upto + 1, config.stride)))
+        return build_scene(partial, replace(build, stride=1), parse_signs=parse)  # type: ignore[arg-type]
+    # egocentric: the single frame that shows a sign best.
+    best = max(((v.rank_score, v.frame_index) for s in full.signs for v in s.views), default=None)
+    if best is None:
+        return parse(full, scenario)
+    partial = _SubScenario(scenario, [scenario.position_of(best[1])])
+    return build_scene(partial, replace(build, stride=1), parse_signs=parse)  # type: ignore[arg-type]
+
+
+class _SubScenario:
+    """A view of a scenario restricted to some frame positions (same reader, same files)."""
+
+    def __init__(self, scenario: Scenario, positions: list[int]) -> None:
+        self._s = scenario
+        self._positions = positions
+        self.root = scenario.root
+        self.frame_ids = scenario.frame_ids[positions]
+        self.skipped_poses = scenario.skipped_poses
+        self.annotations_dir = scenario.annotations_dir
+
+    def __len__(self) -> int:
+        return len(self._positions)
+
+    def __getitem__(self, i: int):  # type: ignore[no-untyped-def]
+        return self._s[self._positions[i]]
+
+    def frame_by_id(self, frame_id: int):  # type: ignore[no-untyped-def]
+        return self._s.frame_by_id(frame_id)
+
+    def position_of(self, frame_id: int) -> int:
+        return self._positions.index(self._s.position_of(frame_id))
+
+
+def _run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> list[dict[str, Any]]:
+    scenario_path, query_dicts, config, out_dir = args
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    queries = [BenchQuery(**q) for q in query_dicts]
+    out = Path(out_dir)
+    t0 = time.perf_counter()
+    records: list[dict[str, Any]] = []
+    try:
+        scenario = open_scenario(scenario_path, bad_poses="skip")
+        scene = build_for_method(scenario, config)
+    except SignSceneError as exc:
+        return [_failed(q, config, "build", str(exc)) for q in queries]
+    build_s = time.perf_counter() - t0
+    path = scene_path(out, queries[0].env, queries[0].scenario)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    scene.save(path)
+    reasoner = _reasoner(config)
+    truth_by_dest = _truth_instructions(scenario)
+    options: dict[str, np.ndarray] = {}
+    option_failures: list[str] = []
+    if scenario.query is not None:
+        for o in scenario.query.options:
+            try:
+                options[o.letter] = lift_pixel(scenario.frame_by_id(o.frame_id), o.point_uv)
+            except SignSceneError as exc:
+                option_failures.append(f"option {o.letter}: {exc}")
+    for q in queries:
+        t1 = time.perf_counter()
+        g = ground(scene, q.destination, reasoner, threshold=config.threshold)
+        letter, dists = (None, {})
+        if g.subgoal is not None and options:
+            letter, dists = choose_option(g.subgoal, options)
+        record = {
+            "key": q.key, "env": q.env, "scenario": q.scenario, "destination": q.destination,
+            "truth": q.answer, "answer": letter, "correct": letter == q.answer,
+            "method": config.method,
+            "matched": None if g.matched is None else {"sign": g.matched.sign_id, "location": g.matched.location, "score": g.matched.score},
+            "instruction": None if g.matched is None else g.matched.instruction.value,
+            "truth_instruction": truth_by_dest.get(q.destination),
+            "map_answer": g.answer, "reason": None if g.decision is None else g.decision.reason,
+            "tie": bool(g.decision and g.decision.tie),
+            "subgoal": None if g.subgoal is None else [round(float(v), 3) for v in g.subgoal],
+            "option_distances_m": {k: round(v, 3) for k, v in dists.items()},
+            "vlm_calls": getattr(reasoner, "calls", 0),
+            "timings_s": {"build": round(build_s, 3), "ground": round(time.perf_counter() - t1, 4)},
+            "failures": list(g.failures) + [{"stage": "options", "message": m} for m in option_failures],
+            "source": q.source,
+        }
+        record["parse_correct"] = (
+            None if record["truth_instruction"] is None else record["instruction"] == record["truth_instruction"]
+        )
+        record["failure_stage"] = _failure_stage(record, scene, scenario)
+        if g.topdown is not None:
+            png = out / "maps" / f"{q.env}_{q.scenario}_{slug(q.destination)}.png"
+            png.parent.mkdir(parents=True, exist_ok=True)
+            g.topdown.save_png(str(png))
+            record["map_png"] = str(png.relative_to(out))
+        records.append(record)
+    return records
+
+
+def _truth_instructions(scenario: Scenario) -> dict[str, str]:
+    if scenario.annotations_dir is None:
+        return {}
+    from signscene.io.annotations import read_annotations
+
+    return {q.destination: q.instruction for q in read_annotations(scenario.root).queries if q.instruction}
+
+
+def _failure_stage(record: dict[str, Any], scene: SignScene, scenario: Scenario) -> str | None:
+    """Where a wrong answer comes from: detection, parsing, mapping/reasoning, or options."""
+    if record["correct"]:
+        return None
+    if not scene.signs:
+        return "detection"
+    if record["matched"] is None:
+        return "parsing" if any(s.cues for s in scene.signs) else "detection"
+    if record["parse_correct"] is False:
+        return "parsing"
+    if record["map_answer"] is None:
+        return "reasoning"
+    return "grounding"
+
+
+def _failed(q: BenchQuery, config: BenchConfig, stage: str, message: str) -> dict[str, Any]:
+    return {
+        "key": q.key, "env": q.env, "scenario": q.scenario, "destination": q.destination, "truth": q.answer,
+        "answer": None, "correct": False, "method": config.method, "matched": None, "instruction": None,
+        "truth_instruction": None, "parse_correct": None, "failure_stage": stage,
+        "failures": [{"stage": stage, "message": message}], "source": q.source,
+    }
+
+
+def run_benchmark(
+    dataset: str | Path,
+    out_dir: str | Path,
+    config: BenchConfig,
+    *,
+    jobs: int = 1,
+    resume: bool = False,
+    on_scenario: Callable[[int, int], None] | None = None,
+) -> dict[str, Any]:
+    """Run the per-query benchmark and the tasks; write JSONL, summary.json and report.md."""
+    from signscene.bench.report import summarize_run, write_report
+    from signscene.bench.tasks import run_tasks
+
+    config = config.effective()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ds = open_dataset(dataset)
+    queries = collect_queries(ds)
+    queries_path = out / "queries.jsonl"
+    done: dict[str, dict[str, Any]] = {}
+    if resume and queries_path.exists():
+        for line in queries_path.read_text(encoding="utf-8").splitlines():
+            if line.strip():
+                rec = json.loads(line)
+                done[rec["key"]] = rec
+    elif queries_path.exists():
+        queries_path.unlink()
+    by_scenario: dict[str, list[BenchQuery]] = {}
+    for q in queries:
+        if q.key not in done:
+            by_scenario.setdefault(q.scenario_path, []).append(q)
+    work = [(p, [asdict(q) for q in qs], config, str(out)) for p, qs in by_scenario.items()]
+    finished = 0
+    with queries_path.open("a", encoding="utf-8") as sink:
+        def take(records: list[dict[str, Any]]) -> None:
+            nonlocal finished
+            for r in records:
+                sink.write(json.dumps(r, sort_keys=True) + "\n")
+                done[r["key"]] = r
+            sink.flush()
+            finished += 1
+            if on_scenario:
+                on_scenario(finished, len(work))
+
+        if jobs > 1 and len(work) > 1:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                for records in pool.map(_run_scenario, work):
+                    take(records)
+        else:
+            for item in work:
+                take(_run_scenario(item))
+    records = [done[q.key] for q in queries if q.key in done]
+    tasks = run_tasks(ds, out, config, resume=resume)
+    summary = summarize_run(records, tasks, config, dataset=str(dataset))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    write_report(out, records, tasks, summary)
+    return summary

@@ -1,0 +1,77 @@
+"""Sign understanding for a built scene: each fused sign's best views, rectified, parsed, merged.
+
+Chooses the parser by name (``offline``, ``vlm``, and the table 2 baselines ``agrawal`` and
+``reasonnav``: VLM prompts when a VLM is given, else the offline parser's output projected
+onto their reduced vocabularies) and applies it to every sign of a scene, reading only the
+frames in the sign's own candidate views (memory stays bounded on long recordings).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from typing import Any
+
+from signscene.errors import ConfigError, DataError
+from signscene.io.signgapore import Scenario
+from signscene.scene import SceneSign, SignParse, SignScene
+from signscene.signs.base import SignParser
+
+__all__ = ["PARSERS", "make_parser", "make_scene_parser", "parse_scene"]
+
+log = logging.getLogger(__name__)
+
+PARSERS = ("offline", "vlm", "agrawal", "reasonnav")
+
+
+def make_parser(name: str, *, vlm_spec: str | None = None, vlm_options: dict[str, Any] | None = None) -> SignParser:
+    """A sign parser by name (see the module docstring); ``vlm_options`` go to ``create_vlm``."""
+    if name not in PARSERS:
+        raise ConfigError(f"unknown parser {name!r}; choose one of {', '.join(PARSERS)}")
+    if name == "offline" or (name in ("agrawal", "reasonnav") and vlm_spec is None):
+        from signscene.signs.offline import OfflineSignParser
+
+        base = OfflineSignParser()
+        if name == "offline":
+            return base
+        from signscene.signs import baselines
+
+        vocab = baselines.AGRAWAL_VOCABULARY if name == "agrawal" else baselines.REASONNAV_VOCABULARY
+        return baselines.ReducedVocabularyParser(base, vocab)
+    from signscene.signs import vlm_parser
+    from signscene.vlm import create_vlm
+
+    prompts = {"vlm": "signscene", "agrawal": "agrawal", "reasonnav": "reasonnav"}[name]
+    return vlm_parser.VLMSignParser(create_vlm(vlm_spec, **(vlm_options or {})), prompts=vlm_parser.prompt_set(prompts))
+
+
+def parse_scene(scene: SignScene, scenario: Scenario, parser: SignParser, *, max_views: int = 3) -> SignScene:
+    """Every sign of ``scene`` read from its best views in ``scenario`` (temporal merge)."""
+    from signscene.signs.pipeline import read_sign
+
+    signs: list[SceneSign] = []
+    for sign in scene.signs:
+        frames = []
+        for view in sign.views:
+            try:
+                frames.append(scenario.frame_by_id(view.frame_index))
+            except DataError as exc:
+                log.warning("sign %d: cannot read frame %d: %s", sign.id, view.frame_index, exc)
+        if not frames:
+            reason = "no view within tau_dist / tau_angle" if not sign.views else "no readable frame"
+            signs.append(sign.with_cues((), (SignParse(frame_index=-1, parser=parser.name, cues=(), failure=reason),)))
+            continue
+        signs.append(read_sign(sign, frames, parser, max_views=max_views))
+    return scene.with_signs(tuple(signs))
+
+
+def make_scene_parser(
+    name: str, *, vlm_spec: str | None = None, vlm_options: dict[str, Any] | None = None, max_views: int = 3
+) -> Callable[[SignScene, Scenario], SignScene]:
+    """A ``parse_signs`` function for :func:`signscene.build.build_scene`."""
+    parser = make_parser(name, vlm_spec=vlm_spec, vlm_options=vlm_options)
+
+    def parse(scene: SignScene, scenario: Scenario) -> SignScene:
+        return parse_scene(scene, scenario, parser, max_views=max_views)
+
+    return parse
