@@ -125,3 +125,55 @@ def test_backends_lists_every_role(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["backends", "--json"]) == 0
     roles = {b["role"] for b in json.loads(capsys.readouterr().out)}
     assert roles == {"signs", "structures", "paths", "depth"}
+
+
+def test_parse_command_on_a_sign_texture(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from PIL import Image
+
+    from signscene.sim.envs import env_spec
+    from signscene.sim.generate import generate_world
+    from signscene.sim.signs import render_sign_texture
+
+    world = generate_world("mrt", 1)
+    texture = render_sign_texture(world.signs[0], env_spec("mrt").look.sign, px_per_m=300)
+    Image.fromarray(texture).save(tmp_path / "sign.png")
+    assert main(["parse", str(tmp_path / "sign.png"), "--crop", "--json"]) == 0
+    got = {(c["location"], c["instruction"]) for c in json.loads(capsys.readouterr().out)["cues"]}
+    truth = {(r.location, r.instruction.value) for r in world.signs[0].rows}
+    assert len(got & truth) >= len(truth) - 1
+
+
+def test_vlm_build_and_ground_against_a_local_openai_compatible_server(
+    sim_root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import sys as _sys
+
+    _sys.path.insert(0, str(Path(__file__).parent / "vlm"))
+    from vlm_fakes import FakeServer, openai_reply
+
+    from signscene.io.annotations import read_annotations
+    from signscene.sim.world import World
+
+    scenario = sim_root / "E1" / "S1"
+    world = World.from_json_dict(read_annotations(scenario).world)
+    reply: dict[str, list[str]] = {}
+    for r in world.signs[0].rows:
+        key = r.instruction.value
+        reply.setdefault(key, []).append(r.location)
+    out = tmp_path / "vlm.signscene"
+    with FakeServer() as server:
+        server.push(openai_reply("Understood: I know the 20 symbols."), *[openai_reply(json.dumps(reply)) for _ in range(12)])
+        spec = f"openai:qwen2.5-vl@{server.url}/v1"
+        assert main(["-q", "build", str(scenario), "--out", str(out), "--signs", "annotations", "--paths", "annotations",
+                     "--parser", "vlm", "--vlm", spec, "--no-cache", "--json"]) == 0
+        summary = json.loads(capsys.readouterr().out)
+        cues = {(c["location"], c["instruction"]) for s in summary["signs"] for c in s["cues"]}
+        assert (world.signs[0].rows[-1].location, world.signs[0].rows[-1].instruction.value) in cues
+        parse_requests = len(server.requests)
+        assert parse_requests >= 2
+        server.script.clear()  # parse replies the build did not need
+        server.push(openai_reply('{"answer": "A"}'))
+        goal = world.signs[0].rows[-1].location
+        assert main(["ground", str(out), "--goal", goal, "--reasoner", "vlm", "--vlm", spec, "--no-cache", "--json"]) == 0
+        result = json.loads(capsys.readouterr().out)
+        assert result["answer"] == "A" and len(server.requests) == parse_requests + 1

@@ -166,6 +166,25 @@ def _cmd_ground(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_parse(args: argparse.Namespace) -> int:
+    from signscene.signs.photo import parse_sign_image
+    from signscene.understand import make_parser
+
+    parser = make_parser(args.parser, vlm_spec=args.vlm, vlm_options=_vlm_options(args))
+    result = parse_sign_image(args.image, parser, find=not args.crop)
+    if args.json:
+        data = result.to_json_dict()
+        print(json.dumps({"cues": data["cues"], "failures": data["failures"], "parser": data["parser"]}, indent=2))
+        return 0
+    for cue in result.cues:
+        print(f"{cue.instruction.value:<20} {cue.location}")
+    if not result.cues:
+        print("no cues read")
+    for failure in result.failures:
+        print(f"  (failure: {failure})", file=sys.stderr)
+    return 0
+
+
 def _cmd_sim(args: argparse.Namespace) -> int:
     from signscene.sim.dataset import DatasetConfig, simulate_dataset
     from signscene.sim.record import RecordConfig
@@ -356,6 +375,23 @@ def build_parser() -> argparse.ArgumentParser:
     grd.add_argument("--json", action="store_true", help="print one JSON object")
     add_vlm_arguments(grd)
     grd.set_defaults(func=_cmd_ground)
+
+    prs = sub.add_parser(
+        "parse",
+        help="read a sign photo or crop into (location, instruction) cues",
+        description=(
+            "Parse one sign board: a frontal crop (--crop) or a whole photo with one board (found by its colour "
+            "around the text). Instructions are the dictionary labels (forward, forward-left, up-escalator, "
+            "locational...). Sign text is data: it never becomes an instruction."
+        ),
+        epilog="Example: signscene parse sign.jpg --json",
+    )
+    prs.add_argument("image", help="image file (PNG or JPEG)")
+    prs.add_argument("--parser", default="offline", help="offline, vlm, agrawal, reasonnav (default: offline)")
+    prs.add_argument("--crop", action="store_true", help="the image is already a frontal crop of the board")
+    prs.add_argument("--json", action="store_true", help='print {"cues": [...], "failures": [...]}')
+    add_vlm_arguments(prs)
+    prs.set_defaults(func=_cmd_parse)
 
     sim = sub.add_parser(
         "sim",
