@@ -233,13 +233,36 @@ def _truth_instructions(scenario: Scenario) -> dict[str, str]:
     return {q.destination: q.instruction for q in read_annotations(scenario.root).queries if q.instruction}
 
 
+def _truth_sign_centres(scenario: Scenario) -> dict[str, np.ndarray]:
+    """Simulated data: the true centre of the sign each destination is written on."""
+    if scenario.annotations_dir is None:
+        return {}
+    from signscene.io.annotations import read_annotations
+
+    ann = read_annotations(scenario.root)
+    signs = ann.world.get("signs", [])
+    out = {}
+    for q in ann.queries:
+        if q.sign_id is not None and q.sign_id < len(signs):
+            out[q.destination] = np.asarray(signs[q.sign_id]["world_from_sign"], dtype=np.float64)[:3, 3]
+    return out
+
+
 def _failure_stage(record: dict[str, Any], scene: SignScene, scenario: Scenario) -> str | None:
-    """Where a wrong answer comes from: detection, parsing, mapping/reasoning, or options."""
+    """Where a wrong answer comes from: detection, parsing, reasoning or grounding.
+
+    With simulator ground truth, a destination whose sign was never fused (no sign within
+    1 m of the true board) is a detection failure; one whose sign was fused but not read with
+    the destination on it, or read with the wrong instruction, is a parsing failure.
+    """
     if record["correct"]:
         return None
     if not scene.signs:
         return "detection"
     if record["matched"] is None:
+        centre = _truth_sign_centres(scenario).get(record["destination"])
+        if centre is not None and min(float(np.linalg.norm(s.position - centre)) for s in scene.signs) > 1.0:
+            return "detection"
         return "parsing" if any(s.cues for s in scene.signs) else "detection"
     if record["parse_correct"] is False:
         return "parsing"
