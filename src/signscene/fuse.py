@@ -13,7 +13,8 @@ This is the only stateful stage. Feed frames with their detections to a
   gravity-aligned oriented box (yaw from the top-down minimum-area rectangle); confidence is
   the mean detection score.
 * **paths**: path pixels with depth into a voxel grid with hit counts; memory is bounded by
-  the number of voxels, not the number of frames.
+  the number of voxels, not the number of frames. Voxels without enough hits in their
+  neighbourhood are dropped as outliers.
 
 Per-detection and per-frame problems (no depth, empty mask, too few points, grazing view)
 are counted in ``provenance["skipped"]``, never raised.
@@ -64,8 +65,10 @@ class FusionConfig:
         structure_min_points: fewer points and the structure detection is skipped.
         structure_voxel_m: voxel size of a structure's fused points.
         path_voxel_m: voxel size of the path map.
-        path_min_hits: voxels hit fewer times are dropped as outliers.
-        path_stride: use every n-th depth pixel for paths.
+        path_min_hits: voxels whose 3x3x3 neighbourhood (the voxel included) was hit fewer
+            times are dropped as outliers; sparsely sampled far ground, hit once per voxel but
+            next to other hits, stays.
+        path_stride: use every n-th depth pixel (row and column) for paths.
         max_depth_m: depth beyond this is ignored.
         seed: seed of every random choice (RANSAC).
     """
@@ -84,7 +87,7 @@ class FusionConfig:
     structure_voxel_m: float = 0.1
     path_voxel_m: float = 0.1
     path_min_hits: int = 2
-    path_stride: int = 2
+    path_stride: int = 1
     max_depth_m: float = 10.0
     seed: int = 0
 
@@ -160,7 +163,12 @@ def _unpack(packed: np.ndarray) -> np.ndarray:
 
 
 class _VoxelCounter:
-    """Sparse voxel hit counts, merged with np.unique (memory ~ number of voxels)."""
+    """Sparse voxel hit counts: sorted packed keys with their hits (memory ~ number of voxels).
+
+    A frame's points are reduced to their unique voxels first and then merged into the sorted
+    keys by binary search, so a frame costs O(n log V) plus one O(V) copy when it brings new
+    voxels, not a sort of the whole map.
+    """
 
     def __init__(self, voxel_m: float) -> None:
         self.voxel_m = voxel_m
@@ -170,17 +178,42 @@ class _VoxelCounter:
     def add(self, points: np.ndarray) -> None:
         if not len(points):
             return
-        packed = _pack(np.floor(points / self.voxel_m).astype(np.int64))
-        allp = np.concatenate([self.packed, packed])
-        allh = np.concatenate([self.hits, np.ones(len(packed), dtype=np.int64)])
-        self.packed, inverse = np.unique(allp, return_inverse=True)
-        self.hits = np.bincount(inverse, weights=allh, minlength=len(self.packed)).astype(np.int64)
+        keys, counts = np.unique(_pack(np.floor(points / self.voxel_m).astype(np.int64)), return_counts=True)
+        self._merge(keys, counts.astype(np.int64))
 
     def merge(self, other: _VoxelCounter) -> None:
-        allp = np.concatenate([self.packed, other.packed])
-        allh = np.concatenate([self.hits, other.hits])
-        self.packed, inverse = np.unique(allp, return_inverse=True)
-        self.hits = np.bincount(inverse, weights=allh, minlength=len(self.packed)).astype(np.int64)
+        self._merge(other.packed, other.hits)
+
+    def _merge(self, keys: np.ndarray, counts: np.ndarray) -> None:
+        """Add ``counts`` to sorted unique ``keys``."""
+        pos = np.searchsorted(self.packed, keys)
+        known = pos < len(self.packed)
+        known[known] = self.packed[pos[known]] == keys[known]
+        self.hits[pos[known]] += counts[known]
+        new = ~known
+        if new.any():
+            self.packed = np.insert(self.packed, pos[new], keys[new])
+            self.hits = np.insert(self.hits, pos[new], counts[new])
+
+    def supported(self, min_hits: int) -> np.ndarray:
+        """(V,) bool: voxels whose 3x3x3 neighbourhood (itself included) holds >= ``min_hits`` hits.
+
+        Far ground is sampled sparsely (one depth point per several voxels), so a per-voxel
+        threshold would erase it; an isolated stray point still has no support.
+        """
+        keep = self.hits >= min_hits
+        weak = np.nonzero(~keep)[0]
+        if not len(weak):
+            return keep
+        keys = _unpack(self.packed[weak])
+        total = np.zeros(len(weak), dtype=np.int64)
+        for offset in np.stack(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1], indexing="ij"), -1).reshape(-1, 3):
+            query = _pack(keys + offset)
+            pos = np.minimum(np.searchsorted(self.packed, query), len(self.packed) - 1)
+            hit = self.packed[pos] == query
+            total[hit] += self.hits[pos[hit]]
+        keep[weak] = total >= min_hits
+        return keep
 
     def centers(self) -> np.ndarray:
         return (_unpack(self.packed).astype(np.float64) + 0.5) * self.voxel_m
@@ -363,6 +396,9 @@ class SceneBuilder:
         except DataError:
             self.skipped["sign_horizontal_plane"] += 1
             return None
+        # Associate and average the horizontal normal the sign frame keeps: the plane of a thin
+        # board (one line of text, a few depth rows) is free to roll about its long axis.
+        normal_w = -world_from_sign[:3, 0]
         local = transform_points(np.linalg.inv(world_from_sign), transform_points(frame.world_from_camera, points[inliers]))
         lo = np.percentile(local[:, 1:], 2, axis=0)
         hi = np.percentile(local[:, 1:], 98, axis=0)
@@ -521,7 +557,7 @@ class SceneBuilder:
                     score=float(np.mean(t.scores)), observations=len(t.scores), points=pts,
                 )
             )
-        keep = self._paths.hits >= cfg.path_min_hits
+        keep = self._paths.supported(cfg.path_min_hits)
         paths = PathVoxels(
             voxel_m=cfg.path_voxel_m,
             keys=_unpack(self._paths.packed[keep]).astype(np.int32),
