@@ -23,12 +23,12 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import cv2
 import numpy as np
 
+from signscene.rapidocr_engine import create_rapidocr
 from signscene.errors import BackendError, ConfigError
 from signscene.perception.base import SIGN_LABEL, box_from_mask
 from signscene.types import Detection, Frame
@@ -37,8 +37,6 @@ __all__ = ["OcrSignDetector", "TextLine"]
 
 log = logging.getLogger(__name__)
 
-_DET_MODEL = "PP-OCRv6_det_small.onnx"
-_REC_MODEL = "PP-OCRv6_rec_small.onnx"
 _NO_BOARD_SCORE_FACTOR = 0.6
 _ANALYSIS_MAX_SIDE = 1280
 _BAND_FRACTION = 0.2
@@ -76,12 +74,6 @@ def _quad_height(q: np.ndarray) -> float:
     side_a = (np.linalg.norm(q[1] - q[0]) + np.linalg.norm(q[2] - q[3])) / 2
     side_b = (np.linalg.norm(q[3] - q[0]) + np.linalg.norm(q[2] - q[1])) / 2
     return float(min(side_a, side_b))
-
-
-def _default_font() -> str:
-    import matplotlib
-
-    return str(Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans.ttf")
 
 
 class OcrSignDetector:
@@ -135,37 +127,10 @@ class OcrSignDetector:
         self._engine = self._make_engine(box_thresh=float(box_thresh), num_threads=int(num_threads))
 
     def _make_engine(self, *, box_thresh: float, num_threads: int) -> Any:
-        try:
-            import rapidocr
-            from rapidocr import RapidOCR
-        except ImportError as exc:
-            raise BackendError(
-                f"the 'ocr' sign detector needs rapidocr and onnxruntime ({exc}); "
-                "pip install signscene (they are core dependencies)"
-            ) from exc
-        models = Path(rapidocr.__file__).parent / "models"
-        paths = {name: models / name for name in (_DET_MODEL, _REC_MODEL)}
-        missing = [str(p) for p in paths.values() if not p.is_file()]
-        if missing:
-            # Without the files rapidocr would try to download them; we never let it.
-            raise BackendError(
-                f"rapidocr's bundled ONNX models are missing ({', '.join(missing)}); "
-                "reinstall the pinned wheel: pip install --force-reinstall rapidocr==3.10.0"
-            )
-        params = {
-            "Global.use_cls": False,
-            "Global.use_rec": self.recognize,
-            "Global.log_level": "error",
-            "Global.font_path": _default_font(),
-            "Global.text_score": self.min_text_score,
-            "Det.model_path": str(paths[_DET_MODEL]),
-            "Det.limit_type": "max",
-            "Det.limit_side_len": self.det_max_side,
-            "Det.box_thresh": box_thresh,
-            "Rec.model_path": str(paths[_REC_MODEL]),
-            "EngineConfig.onnxruntime.intra_op_num_threads": num_threads,
-        }
-        return RapidOCR(params=params)
+        return create_rapidocr(
+            user="the 'ocr' sign detector", det_max_side=self.det_max_side, box_thresh=box_thresh,
+            num_threads=num_threads, text_score=self.min_text_score, use_rec=self.recognize,
+        )
 
     def read_lines(self, rgb: np.ndarray) -> list[TextLine]:
         """Text lines of an (H, W, 3) uint8 RGB image, top to bottom."""

@@ -12,20 +12,17 @@ import logging
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from signscene.errors import BackendError, ConfigError
-from signscene.symbols import font_path
+from signscene.rapidocr_engine import create_rapidocr
+from signscene.errors import ConfigError
 
 __all__ = ["DetectedText", "RapidOcrEngine", "RecognizedText"]
 
 log = logging.getLogger(__name__)
 
-_DET_MODEL = "PP-OCRv6_det_small.onnx"
-_REC_MODEL = "PP-OCRv6_rec_small.onnx"
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -85,38 +82,10 @@ class RapidOcrEngine:
             return self._engine
 
     def _build(self) -> Any:
-        try:
-            import rapidocr
-            from rapidocr import RapidOCR
-        except ImportError as exc:
-            raise BackendError(
-                f"the offline sign parser needs rapidocr and onnxruntime ({exc}); "
-                "pip install rapidocr==3.10.0 onnxruntime"
-            ) from exc
-        models = Path(rapidocr.__file__).parent / "models"
-        paths = {name: models / name for name in (_DET_MODEL, _REC_MODEL)}
-        missing = [str(p) for p in paths.values() if not p.is_file()]
-        if missing:
-            # Without the files rapidocr would download them; we never let it.
-            raise BackendError(
-                f"rapidocr's bundled ONNX models are missing ({', '.join(missing)}); "
-                "reinstall the wheel: pip install --force-reinstall rapidocr==3.10.0"
-            )
-        params = {
-            "Global.use_cls": False,
-            "Global.log_level": "error",
-            "Global.font_path": str(font_path()),
-            "Global.text_score": 0.0,
-            "Det.model_path": str(paths[_DET_MODEL]),
-            "Det.limit_type": "max",
-            "Det.limit_side_len": self.det_max_side,
-            "Det.box_thresh": self.box_thresh,
-            "Rec.model_path": str(paths[_REC_MODEL]),
-            "EngineConfig.onnxruntime.intra_op_num_threads": self.num_threads,
-            "EngineConfig.onnxruntime.inter_op_num_threads": self.num_threads,
-        }
-        log.debug("building rapidocr engine with %s", params)
-        return RapidOCR(params=params)
+        return create_rapidocr(
+            user="the offline sign parser", det_max_side=self.det_max_side, box_thresh=self.box_thresh,
+            num_threads=self.num_threads, text_score=0.0,
+        )
 
     def detect(self, rgb: np.ndarray) -> list[DetectedText]:
         """Text lines of an (H, W, 3) uint8 RGB image, in the detector's order."""
