@@ -708,12 +708,12 @@ def targets(report: dict[str, Any]) -> dict[str, Any]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dataset", help="an existing dataset (SiGNgapore layout with annotations/)")
-    ap.add_argument("--quick", action="store_true", help="three scenarios, one repeat")
+    ap.add_argument("--quick", action="store_true", help="three scenarios")
     ap.add_argument("--jobs", type=int, default=2, help="processes for simulation and the quality pass")
     ap.add_argument("--no-ocr", action="store_true", help="skip the ocr sign detector variant (slow)")
     ap.add_argument("--no-tsdf", action="store_true", help="skip the Open3D TSDF comparison")
     ap.add_argument("--timing-scenarios", type=int, default=None, help="scenarios for speed and memory (default 4, quick 2)")
-    ap.add_argument("--repeats", type=int, default=None, help="timing repeats, best kept (default 3, quick 1)")
+    ap.add_argument("--repeats", type=int, default=None, help="timing repeats, best kept (default 3)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--tsdf-worker", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -723,7 +723,7 @@ def main() -> None:
     start = time.perf_counter()
     config = FusionConfig()
     n_timing = args.timing_scenarios or (2 if args.quick else 4)
-    repeats = args.repeats or (1 if args.quick else 3)
+    repeats = args.repeats or 3
     with tempfile.TemporaryDirectory(prefix="signscene-fusion-") as tmp:
         paths, dataset_info = scenario_paths(args, Path(tmp))
         work = [(p, not args.no_ocr, config) for p in paths]
