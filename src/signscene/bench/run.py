@@ -182,6 +182,7 @@ def _run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> l
     scene.save(path)
     reasoner = _reasoner(config)
     truth_by_dest = _truth_instructions(scenario)
+    sign_centres = _truth_sign_centres(scenario)
     options: dict[str, np.ndarray] = {}
     option_failures: list[str] = []
     if scenario.query is not None:
@@ -215,7 +216,7 @@ def _run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> l
         record["parse_correct"] = (
             None if record["truth_instruction"] is None else record["instruction"] == record["truth_instruction"]
         )
-        record["failure_stage"] = _failure_stage(record, scene, scenario)
+        record["failure_stage"] = _failure_stage(record, scene, sign_centres)
         if g.topdown is not None:
             png = out / "maps" / f"{q.env}_{q.scenario}_{slug(q.destination)}.png"
             png.parent.mkdir(parents=True, exist_ok=True)
@@ -248,10 +249,11 @@ def _truth_sign_centres(scenario: Scenario) -> dict[str, np.ndarray]:
     return out
 
 
-def _failure_stage(record: dict[str, Any], scene: SignScene, scenario: Scenario) -> str | None:
+def _failure_stage(record: dict[str, Any], scene: SignScene, sign_centres: dict[str, np.ndarray]) -> str | None:
     """Where a wrong answer comes from: detection, parsing, reasoning or grounding.
 
-    With simulator ground truth, a destination whose sign was never fused (no sign within
+    With simulator ground truth (``sign_centres``: destination -> true board centre, read once
+    per scenario by :func:`_truth_sign_centres`), a destination whose sign was never fused (no sign within
     1 m of the true board) is a detection failure; one whose sign was fused but not read with
     the destination on it, or read with the wrong instruction, is a parsing failure.
     """
@@ -260,7 +262,7 @@ def _failure_stage(record: dict[str, Any], scene: SignScene, scenario: Scenario)
     if not scene.signs:
         return "detection"
     if record["matched"] is None:
-        centre = _truth_sign_centres(scenario).get(record["destination"])
+        centre = sign_centres.get(record["destination"])
         if centre is not None and min(float(np.linalg.norm(s.position - centre)) for s in scene.signs) > 1.0:
             return "detection"
         return "parsing" if any(s.cues for s in scene.signs) else "detection"
