@@ -87,3 +87,34 @@ def test_unknown_structure_class(scenario: Path) -> None:
     writer.write_instances(env_type="x", instances={5: {"kind": "structure", "object_id": 9}}, world={}, queries=[])
     with pytest.raises(DataError, match="expected one of escalator, stairs, lift, travelator"):
         create("structures", "annotations", scenario_dir=scenario).detect_structures(frame())
+
+
+@pytest.mark.parametrize(
+    ("face_towards_camera", "angle_deg", "detected"),
+    [(True, 0.0, True), (True, 75.0, True), (True, 85.0, False), (False, 0.0, False)],
+)
+def test_signs_seen_from_behind_or_edge_on_are_not_detected(
+    tmp_path: Path, face_towards_camera: bool, angle_deg: float, detected: bool
+) -> None:
+    # The camera sits at the world origin. The board is 3 m along +x; its outward face normal
+    # (-x of the sign frame) points back at the camera, turned by angle_deg about z.
+    ids = np.zeros((6, 8), np.int32)
+    ids[0:2, 1:4] = 1001
+    a = np.deg2rad(angle_deg)
+    outward = np.array([-np.cos(a), np.sin(a), 0.0]) * (1.0 if face_towards_camera else -1.0)
+    x_axis = -outward
+    world_from_sign = np.eye(4)
+    world_from_sign[:3, 0] = x_axis
+    world_from_sign[:3, 1] = np.cross([0.0, 0.0, 1.0], x_axis)
+    world_from_sign[:3, 3] = [3.0, 0.0, 0.0]
+    writer = AnnotationWriter(tmp_path)
+    writer.write_mask(FRAME_ID, ids)
+    writer.write_instances(
+        env_type="mall_a",
+        instances={1001: {"kind": "sign", "object_id": 4}},
+        world={"signs": [{"id": 4, "rows": [{"location": "Cinema", "instruction": "left"}],
+                          "world_from_sign": world_from_sign.tolist()}]},
+        queries=[],
+    )
+    found = create("signs", "annotations", scenario_dir=tmp_path).detect_signs(frame())
+    assert len(found) == int(detected)

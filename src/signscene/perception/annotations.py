@@ -69,17 +69,34 @@ class _AnnotationBackend:
 class AnnotationSignDetector(_AnnotationBackend):
     """True sign masks and text of a simulated scenario.
 
+    The simulator's sign instance covers the board's face, edges and back. A board seen from
+    behind or edge-on shows no face to read, so it is no sign detection (a real detector
+    would not fire on it either).
+
     Args:
         scenario_dir: The scenario folder (the one holding ``annotations/``).
+        max_view_angle_deg: boards whose face is seen more obliquely than this (angle between
+            the face's outward normal and the direction to the camera) are not detected.
     """
 
+    def __init__(self, *, scenario_dir: str | Path, max_view_angle_deg: float = 80.0) -> None:
+        super().__init__(scenario_dir=scenario_dir)
+        self.min_cos_view = float(np.cos(np.deg2rad(max_view_angle_deg)))
+
     def detect_signs(self, frame: Frame) -> list[Detection]:
-        """One detection per visible sign instance, score 1, text from the world's rows."""
+        """One detection per sign instance whose face is visible, score 1, text from the world's rows."""
         out = []
+        camera = frame.world_from_camera[:3, 3]
         for _, info, mask in self._instances(self._ids(frame), {"sign"}):
             box = box_from_mask(mask)
             assert box is not None
             entry = self._world_entry("signs", info.get("object_id"))
+            if entry is not None and "world_from_sign" in entry:
+                world_from_sign = np.asarray(entry["world_from_sign"], dtype=np.float64).reshape(4, 4)
+                to_camera = camera - world_from_sign[:3, 3]
+                outward = -world_from_sign[:3, 0]
+                if to_camera @ outward < self.min_cos_view * np.linalg.norm(to_camera):
+                    continue
             rows = entry.get("rows", ()) if entry else ()
             text = "\n".join(str(r["location"]) for r in rows if isinstance(r, dict) and "location" in r)
             out.append(Detection(label=SIGN_LABEL, box_xyxy=box, score=1.0, backend=BACKEND, mask=mask, text=text))
