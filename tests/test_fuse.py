@@ -86,12 +86,30 @@ def test_two_signs_stay_apart_and_no_duplicates() -> None:
 
 def test_back_to_back_faces_are_two_signs() -> None:
     back = Board(center=np.array([5.05, 0.0, 2.0]), face_normal=np.array([1.0, 0.0, 0.0]), width=1.2, height=0.6)
-    poses = _poses() + [level_camera_pose(10.0, 0.0, 1.5, np.pi)]
+    poses = _poses() + [level_camera_pose(10.0, 0.0, 1.5, np.pi), level_camera_pose(10.0, 0.3, 1.5, np.pi)]
     builder = SceneBuilder()
     for i, pose in enumerate(poses):
         frame, ids = _frame(pose, i, (BOARD, back))
         builder.add(frame, signs=_detections(ids, 10) + _detections(ids, 11))
     assert len(builder.build().signs) == 2
+
+
+def test_a_sign_seen_once_is_left_out_and_counted() -> None:
+    back = Board(center=np.array([5.05, 0.0, 2.0]), face_normal=np.array([1.0, 0.0, 0.0]), width=1.2, height=0.6)
+    poses = _poses() + [level_camera_pose(10.0, 0.0, 1.5, np.pi)]
+    builder = SceneBuilder()
+    for i, pose in enumerate(poses):
+        frame, ids = _frame(pose, i, (BOARD, back))
+        builder.add(frame, signs=_detections(ids, 10) + _detections(ids, 11))
+    scene = builder.build()
+    (sign,) = scene.signs
+    assert np.linalg.norm(sign.position - BOARD.center) < 0.1 and sign.normal @ BOARD.face_normal > 0.99
+    assert scene.provenance["skipped"]["sign_too_few_observations"] == 1
+    permissive = SceneBuilder(FusionConfig(sign_min_observations=1))
+    for i, pose in enumerate(poses):
+        frame, ids = _frame(pose, i, (BOARD, back))
+        permissive.add(frame, signs=_detections(ids, 10) + _detections(ids, 11))
+    assert len(permissive.build().signs) == 2
 
 
 def test_views_outside_tau_are_not_kept() -> None:

@@ -55,6 +55,9 @@ class FusionConfig:
         sign_merge_angle_deg: ... and whose normal is within this angle of the instance's.
         sign_min_points: fewer valid depth points on a board and the detection is skipped.
         sign_max_view_angle_deg: observations more oblique than this are skipped (grazing).
+        sign_min_observations: signs fused from fewer observations are left out of the built
+            scene and counted in ``skipped["sign_too_few_observations"]`` (one-off detector
+            false positives; a real sign passed by is seen in several frames).
         tau_dist_m: the paper's tau_dist: views farther than this are not used for parsing.
         tau_angle_deg: the paper's tau_angle: views more oblique than this are not used.
         max_views: views kept per sign for parsing.
@@ -77,6 +80,7 @@ class FusionConfig:
     sign_merge_angle_deg: float = 35.0
     sign_min_points: int = 20
     sign_max_view_angle_deg: float = 80.0
+    sign_min_observations: int = 2
     tau_dist_m: float = 6.0
     tau_angle_deg: float = 45.0
     max_views: int = 8
@@ -530,7 +534,14 @@ class SceneBuilder:
         """The SignScene of everything added so far (the builder can keep going)."""
         cfg = self.config
         signs = []
-        for new_id, t in enumerate(self._merge_duplicate_signs(), start=1):
+        skipped = Counter(self.skipped)
+        tracks = []
+        for t in self._merge_duplicate_signs():
+            if t.count >= cfg.sign_min_observations:
+                tracks.append(t)
+            else:
+                skipped["sign_too_few_observations"] += 1
+        for new_id, t in enumerate(tracks, start=1):
             views = tuple(v for v, _ in t.views)
             crops = tuple(c for _, c in t.views[: cfg.max_crops])
             text = t.texts.most_common(1)[0][0] if t.texts else ""
@@ -567,6 +578,6 @@ class SceneBuilder:
             "frames": self.frames,
             "backends": dict(self.backends),
             "fusion": asdict(cfg),
-            "skipped": dict(sorted(self.skipped.items())),
+            "skipped": dict(sorted(skipped.items())),
         }
         return SignScene(signs=tuple(signs), structures=tuple(structures), paths=paths, provenance=provenance)
