@@ -65,7 +65,7 @@ def test_single_sign_pose_and_size() -> None:
     assert np.linalg.norm(sign.position - BOARD.center) < 0.02
     assert np.degrees(np.arccos(sign.normal @ BOARD.face_normal)) < 1.0
     np.testing.assert_allclose(sign.world_from_sign[:3, 0], [1, 0, 0], atol=0.02)  # forward into the face
-    assert sign.size_m == pytest.approx((1.2, 0.6), abs=0.08)
+    assert sign.size_m == pytest.approx((1.2, 0.6), abs=0.03)  # percentile and depth-footprint corrected
     assert sign.observations == 4 and len(sign.views) == 4
     assert sign.views[0].rank_score >= sign.views[-1].rank_score
     assert len(sign.crops) == 3 and sign.crops[0].ndim == 3

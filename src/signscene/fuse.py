@@ -46,6 +46,10 @@ _BIG = 1e9
 _OFFSET = 1 << 20
 
 
+_EXTENT_PERCENTILE = 2.0
+"""Board extents are taken between these percentiles of its points (robust to stray points)."""
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class FusionConfig:
     """Fusion parameters.
@@ -404,9 +408,13 @@ class SceneBuilder:
         # board (one line of text, a few depth rows) is free to roll about its long axis.
         normal_w = -world_from_sign[:3, 0]
         local = transform_points(np.linalg.inv(world_from_sign), transform_points(frame.world_from_camera, points[inliers]))
-        lo = np.percentile(local[:, 1:], 2, axis=0)
-        hi = np.percentile(local[:, 1:], 98, axis=0)
+        lo = np.percentile(local[:, 1:], _EXTENT_PERCENTILE, axis=0)
+        hi = np.percentile(local[:, 1:], 100 - _EXTENT_PERCENTILE, axis=0)
         mid = (lo + hi) / 2
+        # The percentiles of points spread evenly over the board span (1 - 2p/100) of it, and
+        # the points are depth pixel centres, half a pixel's footprint inside each edge.
+        footprint = float(centroid_c[2]) / k.fx
+        size = (hi - lo) / (1.0 - 2.0 * _EXTENT_PERCENTILE / 100.0) + footprint
         center_w = center_w + world_from_sign[:3, 1] * mid[0] + world_from_sign[:3, 2] * mid[1]
         distance = float(np.linalg.norm(centroid_c))
         x0, y0, x1, y1 = det.box_xyxy
@@ -426,7 +434,7 @@ class SceneBuilder:
         ].copy()
         border = 2.0
         truncated = x0 <= border or y0 <= border or x1 >= w - border or y1 >= h - border
-        return _SignObs(center=center_w, normal=normal_w, size=hi - lo, view=view, crop=crop, text=det.text, truncated=truncated)
+        return _SignObs(center=center_w, normal=normal_w, size=size, view=view, crop=crop, text=det.text, truncated=truncated)
 
     def _associate_signs(self, observations: list[_SignObs]) -> None:
         cfg = self.config

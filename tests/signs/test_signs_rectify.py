@@ -13,7 +13,7 @@ from signscene.geometry import se3, yaw_rotation
 from signscene.scene import SceneSign
 from signscene.signs.base import ParseResult
 from signscene.signs.pipeline import read_sign
-from signscene.signs.rectify import board_corners, project_board, rectify_frame, rectify_view, select_views, sharpness
+from signscene.signs.rectify import align_to_box, board_corners, project_board, rectify_frame, rectify_view, select_views, sharpness
 from signscene.signs.synthetic import camera_viewing, degrade, paint_board
 from signscene.types import Cue, Frame, Intrinsics
 
@@ -151,3 +151,33 @@ def test_read_sign_rectifies_parses_and_merges() -> None:
     assert empty.cues == () and empty.parses[0].frame_index == -1 and empty.parses[0].failure
     frame = _frames()[0]
     assert rectify_frame(frame, sign).image.shape == (136, 256, 3)
+
+
+@pytest.mark.parametrize("offset_m", [0.06, -0.1])
+def test_a_pose_off_by_centimetres_is_corrected_by_the_detected_box(offset_m: float) -> None:
+    tex = texture()
+    cam = camera_viewing(WORLD_FROM_SIGN, angle_deg=20.0, distance_m=2.5)
+    frame = paint_board(np.zeros((K.height, K.width, 3), np.uint8), tex, K, cam, WORLD_FROM_SIGN, SIZE)
+    uv, _ = project_board(K, cam, WORLD_FROM_SIGN, SIZE)
+    box = (uv[:, 0].min(), uv[:, 1].min(), uv[:, 0].max(), uv[:, 1].max())  # the detector's box of the true board
+    # The fused pose is off along the board (the sign frame's y) and 5 % small.
+    wrong = WORLD_FROM_SIGN @ se3(np.eye(3), [0.0, offset_m, 0.02])
+    small = (SIZE[0] * 0.95, SIZE[1] * 0.95)
+    expected = cv2.resize(tex, (228, 114), interpolation=cv2.INTER_AREA).astype(np.float32)
+
+    def error(view) -> float:  # type: ignore[no-untyped-def]
+        return float(np.abs(view.image.astype(np.float32) - expected)[6:-6, 6:-6].mean())
+
+    plain = rectify_view(frame, K, cam, wrong, small, px_per_m=200.0, margin_m=0.0)
+    aligned = rectify_view(frame, K, cam, wrong, small, px_per_m=200.0, margin_m=0.0, observed_box_xyxy=box)
+    assert aligned.image.shape == plain.image.shape == (114, 228, 3)
+    assert error(aligned) < 6.0 < error(plain)
+
+
+def test_align_to_box_keeps_the_projection_when_the_box_is_not_the_board() -> None:
+    uv = np.array([[100.0, 100.0], [300.0, 100.0], [300.0, 200.0], [100.0, 200.0]])
+    moved = align_to_box(uv, (110.0, 104.0, 310.0, 204.0), (640, 480))
+    assert moved[0].tolist() == [110.0, 104.0] and moved[2].tolist() == [310.0, 204.0]
+    assert np.array_equal(align_to_box(uv, (0.0, 104.0, 210.0, 204.0), (640, 480)), uv)  # truncated at the border
+    assert np.array_equal(align_to_box(uv, (100.0, 100.0, 180.0, 140.0), (640, 480)), uv)  # much smaller: another object
+    assert np.array_equal(align_to_box(uv, (260.0, 100.0, 460.0, 200.0), (640, 480)), uv)  # shifted by most of the board

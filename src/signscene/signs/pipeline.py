@@ -43,13 +43,17 @@ def read_sign(
     """
     views = select_views(sign, frames, max_views=max_views, max_angle_deg=max_angle_deg, max_distance_m=max_distance_m)
     by_index = {f.index: f for f in frames}
+    # The fused views carry the detector's box of the board in their frame.
+    detected = {v.frame_index: v.box_xyxy for v in sign.views}
     results: list[ParseResult] = []
     parses: list[SignParse] = []
     crops = []
     kept = []
     for view in views:
         try:
-            rect = rectify_frame(by_index[view.frame_index], sign, px_per_m=px_per_m)
+            rect = rectify_frame(
+                by_index[view.frame_index], sign, px_per_m=px_per_m, observed_box_xyxy=detected.get(view.frame_index)
+            )
         except DataError as exc:
             parses.append(SignParse(frame_index=view.frame_index, parser=parser.name, cues=(), failure=f"rectify: {exc}"))
             continue

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -39,6 +40,7 @@ __all__ = [
     "project_board",
     "rectify_frame",
     "rectify_view",
+    "align_to_box",
     "select_views",
     "sharpness",
 ]
@@ -127,8 +129,15 @@ def rectify_view(
     px_per_m: float = 200.0,
     max_side_px: int = _MAX_SIDE_PX,
     margin_m: float = 0.04,
+    observed_box_xyxy: tuple[float, float, float, float] | None = None,
 ) -> RectifiedView:
     """Warp the board seen in a frame to a frontal image.
+
+    The board's corners are projected from the fused sign pose. A pose a few centimetres off,
+    or odometry drift in this frame, moves the projection off the board by tens of pixels and
+    cuts its edge (where arrows are); with ``observed_box_xyxy``, the detector's box of the
+    board in this frame, the projected corners are shifted and scaled onto it first (see
+    :func:`align_to_box`).
 
     Args:
         rgb: (H, W, 3) uint8 frame, the size of ``intrinsics``.
@@ -140,6 +149,7 @@ def rectify_view(
         px_per_m: Output resolution on the board (about 200 suits OCR of signage).
         max_side_px: Cap on the output's long side; the resolution drops to fit it.
         margin_m: Margin kept around the board (pose errors), metres.
+        observed_box_xyxy: The board's detected box in this frame (pixels), or None.
 
     Returns:
         The rectified view.
@@ -162,6 +172,8 @@ def rectify_view(
     uv, in_front = project_points(transform_points(camera_from_sign, board_corners((w, h))), intrinsics)
     if not np.all(in_front):
         raise DataError("the sign board is (partly) behind the camera; it cannot be rectified from this frame")
+    if observed_box_xyxy is not None:
+        uv = align_to_box(uv, observed_box_xyxy, (intrinsics.width, intrinsics.height))
     board = board_pixel_from_sign((w, h), s, margin_px)
     corners_out = (board @ np.c_[board_corners((w, h))[:, 1:], np.ones(4)].T).T[:, :2]
     output_from_frame = cv2.getPerspectiveTransform(uv.astype(np.float32), corners_out.astype(np.float32)).astype(np.float64)
@@ -170,6 +182,46 @@ def rectify_view(
     image = cv2.warpPerspective(source, warp, (out_w, out_h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     visible = _visible_fraction(intrinsics, camera_from_sign, (w, h))
     return RectifiedView(image=image, output_from_frame=output_from_frame, px_per_m=s, margin_px=margin_px, visible=visible)
+
+
+def align_to_box(
+    uv: np.ndarray,
+    box_xyxy: tuple[float, float, float, float],
+    image_size: tuple[int, int],
+    *,
+    max_scale_change: float = 0.25,
+    max_shift_fraction: float = 0.5,
+    border_px: float = 2.0,
+) -> np.ndarray:
+    """Projected board corners moved onto the board's detected box.
+
+    The corners' bounding box is scaled (one factor, the mean of the width and height
+    ratios) and shifted so that it matches ``box_xyxy``. Nothing changes when the box touches
+    the image border (a truncated board's box is not the board's), when the sizes disagree by
+    more than ``max_scale_change``, or when the shift exceeds ``max_shift_fraction`` of the
+    board's size (the box is then likely another object's).
+
+    >>> uv = np.array([[10.0, 10.0], [30.0, 10.0], [30.0, 20.0], [10.0, 20.0]])
+    >>> align_to_box(uv, (14.0, 12.0, 34.0, 22.0), (100, 100))[0].tolist()
+    [14.0, 12.0]
+    """
+    x0, y0, x1, y1 = (float(v) for v in box_xyxy)
+    width, height = image_size
+    if x0 <= border_px or y0 <= border_px or x1 >= width - border_px or y1 >= height - border_px:
+        return uv
+    lo, hi = uv.min(axis=0), uv.max(axis=0)
+    size = hi - lo
+    box_size = np.array([x1 - x0, y1 - y0])
+    if np.any(size <= 0) or np.any(box_size <= 0):
+        return uv
+    scale = float(np.mean(box_size / size))
+    if abs(scale - 1.0) > max_scale_change:
+        return uv
+    centre = (lo + hi) / 2
+    shift = np.array([(x0 + x1) / 2, (y0 + y1) / 2]) - centre
+    if np.any(np.abs(shift) > max_shift_fraction * size):
+        return uv
+    return centre + shift + (uv - centre) * scale
 
 
 def _prefilter(
@@ -216,9 +268,9 @@ def frame_px_per_output_px(output_from_frame: np.ndarray, uv_frame: np.ndarray) 
     return min(ratios) if ratios else 0.0
 
 
-def rectify_frame(frame: Frame, sign: SceneSign, **options: float) -> RectifiedView:
+def rectify_frame(frame: Frame, sign: SceneSign, **options: Any) -> RectifiedView:
     """:func:`rectify_view` for a frame and a fused sign (its ``world_from_sign`` and ``size_m``)."""
-    return rectify_view(frame.rgb, frame.intrinsics, frame.world_from_camera, sign.world_from_sign, sign.size_m, **options)  # type: ignore[arg-type]
+    return rectify_view(frame.rgb, frame.intrinsics, frame.world_from_camera, sign.world_from_sign, sign.size_m, **options)
 
 
 def sharpness(rgb: np.ndarray) -> float:
