@@ -55,6 +55,7 @@ def make_floor_scene(
     roll_deg: float = 0.0,
     wall_x: float = 8.0,
     path_half_width: float = 1.0,
+    path_center_y: float = 0.0,
     wall_rgb: tuple[int, int, int] = (200, 190, 170),
     seed: int = 0,
 ) -> FloorScene:
@@ -75,7 +76,7 @@ def make_floor_scene(
         return t, t_floor <= t_wall, hit
 
     t, floor, hit = cast(k)
-    path = floor & (np.abs(hit[..., 1]) <= path_half_width)
+    path = floor & (np.abs(hit[..., 1] - path_center_y) <= path_half_width)
     grass = floor & ~path
     wall = ~floor & np.isfinite(t)
     rng = np.random.default_rng(seed)

@@ -30,6 +30,17 @@ def test_geometry_cannot_separate_path_from_grass_seeding_can(floor_scene: Calla
     assert (seeded & scene.grass).sum() < 0.01 * scene.grass.sum()
 
 
+def test_a_seed_on_grass_grows_no_path_and_the_path_beside_it_is_kept(floor_scene: Callable) -> None:
+    # The path runs 1.6 m to the camera's left: the seeds at the image bottom centre are on grass.
+    scene = floor_scene(path_center_y=1.6, path_half_width=0.6)
+    grass_seeded = SeededPathSegmenter(exclude_vegetation=False).segment_paths(scene.frame)
+    assert (grass_seeded & scene.grass).sum() > 0.5 * scene.grass.sum()  # colour growth alone takes the lawn
+    assert not SeededPathSegmenter().segment_paths(scene.frame).any()
+    # Seeds that do land on the path grow it, and vegetation stops them at its edge.
+    seeded = SeededPathSegmenter(seed_points=((0.02, 0.95),)).segment_paths(scene.frame)
+    assert iou(seeded, scene.path) > 0.8 and (seeded & scene.grass).sum() < 0.01 * scene.grass.sum()
+
+
 def test_ground_plane_is_the_floor(floor_scene: Callable) -> None:
     scene = floor_scene(roll_deg=4.0, camera_height=1.2)
     plane = GeometricPathSegmenter().ground_plane(scene.frame)

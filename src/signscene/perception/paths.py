@@ -23,7 +23,7 @@ from signscene.errors import ConfigError, DataError
 from signscene.perception.base import require_depth, resize_mask
 from signscene.types import Frame, Intrinsics
 
-__all__ = ["GeometricPathSegmenter", "SeededPathSegmenter", "GroundPlane", "fit_ground_plane"]
+__all__ = ["GeometricPathSegmenter", "SeededPathSegmenter", "GroundPlane", "fit_ground_plane", "vegetation_mask"]
 
 log = logging.getLogger(__name__)
 
@@ -233,6 +233,19 @@ def _vertical_normals(frame: Frame, depth: np.ndarray, step: int) -> tuple[np.nd
     return vertical, defined
 
 
+def vegetation_mask(rgb: np.ndarray, min_exg: float = 0.1, *, min_brightness: int = 60) -> np.ndarray:
+    """(H, W) bool: pixels whose normalised excess green ``(2G - R - B) / (R + G + B)``
+    exceeds ``min_exg``; pixels darker than ``min_brightness`` (sum of channels) never are.
+
+    >>> vegetation_mask(np.array([[[60, 140, 50], [128, 128, 128]]], np.uint8)).tolist()
+    [[True, False]]
+    """
+    c = rgb.astype(np.float32)
+    total = c.sum(axis=2)
+    exg = (2.0 * c[..., 1] - c[..., 0] - c[..., 2]) / np.maximum(total, 1.0)
+    return (exg > min_exg) & (total > min_brightness)
+
+
 class SeededPathSegmenter:
     """Region growing from seeds at the bottom of the image, in Lab colour and normal space.
 
@@ -240,7 +253,11 @@ class SeededPathSegmenter:
     grows through neighbours whose Lab colour differs by less than ``color_tolerance`` (L
     twice as loose, for shading), and never enters a barrier: pixels whose chroma-weighted Lab
     distance to the seed's colour exceeds ``max_color_distance``, or (with ``use_depth``)
-    whose depth normal is more than ``max_normal_deg`` from vertical. The union of the grown
+    whose depth normal is more than ``max_normal_deg`` from vertical, or (with
+    ``exclude_vegetation``) that are vegetation by the normalised excess-green index
+    ``(2G - R - B) / (R + G + B) > vegetation_exg`` (Woebbecke et al. 1995). The last is what
+    keeps an outdoor path apart from the flat lawn beside it, which geometry cannot: a seed
+    that lands on grass (the camera looking aside) grows nothing. The union of the grown
     regions, closed to fill small holes (markings, specks), is resized to the RGB resolution.
 
     Args:
@@ -252,6 +269,8 @@ class SeededPathSegmenter:
         max_normal_deg: Largest angle between a surface normal and world up.
         work_width: Width the image is processed at (smaller is faster and smoother).
         close_px: Size of the closing that fills holes, in work pixels (0 = none).
+        exclude_vegetation: Vegetation pixels are barriers (turn off for green floors).
+        vegetation_exg: Excess-green threshold above which a pixel is vegetation.
     """
 
     name = "seeded"
@@ -266,6 +285,8 @@ class SeededPathSegmenter:
         max_normal_deg: float = 25.0,
         work_width: int = 320,
         close_px: int = 5,
+        exclude_vegetation: bool = True,
+        vegetation_exg: float = 0.1,
     ) -> None:
         points = tuple((float(x), float(y)) for x, y in seed_points)
         if not points or not all(0.0 <= x <= 1.0 and 0.0 <= y <= 1.0 for x, y in points):
@@ -283,6 +304,10 @@ class SeededPathSegmenter:
         self.max_normal_deg = float(max_normal_deg)
         self.work_width = int(work_width)
         self.close_px = int(close_px)
+        if not -1.0 < vegetation_exg < 2.0:
+            raise ConfigError(f"vegetation_exg must be in (-1, 2), got {vegetation_exg}")
+        self.exclude_vegetation = bool(exclude_vegetation)
+        self.vegetation_exg = float(vegetation_exg)
 
     def segment_paths(self, frame: Frame) -> np.ndarray:
         """(H, W) bool at the RGB resolution: the region grown from the seeds.
@@ -304,7 +329,7 @@ class SeededPathSegmenter:
         small = cv2.GaussianBlur(small, (5, 5), 0)
         lab = cv2.cvtColor(small, cv2.COLOR_RGB2Lab)
         lab_f = lab.astype(np.float32)
-        barrier = np.zeros((h, w), bool)
+        barrier = vegetation_mask(small, self.vegetation_exg) if self.exclude_vegetation else np.zeros((h, w), bool)
         if self.use_depth:
             assert frame.depth is not None
             step = max(1, min(frame.depth.shape) // 100)
