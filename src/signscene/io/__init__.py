@@ -2,6 +2,7 @@
 
 from signscene.io.dataset import Dataset, EnvironmentEntry, open_dataset
 from signscene.io.query import Query, QueryOption, read_query, write_query
+from signscene.io.rosbag import RosbagSequence, convert_rosbag, is_rosbag, open_rosbag, open_sequence
 from signscene.io.signgapore import (
     CameraConvention,
     GravityCheck,
@@ -21,11 +22,16 @@ __all__ = [
     "ImuData",
     "Query",
     "QueryOption",
+    "RosbagSequence",
     "Scenario",
     "ScenarioWriter",
     "TaskGraph",
+    "convert_rosbag",
+    "is_rosbag",
     "open_dataset",
+    "open_rosbag",
     "open_scenario",
+    "open_sequence",
     "read_query",
     "read_task",
     "write_query",
