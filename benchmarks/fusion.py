@@ -15,6 +15,10 @@ truth in the true world frame, which coincide at the first frame).
   fused signs that match no true face within 1 m (``back_face_signs``: on a board, facing
   the other way, i.e. a board seen from behind; ``false_positive_signs``: no board within
   1 m) plus every second, third, ... fused sign matching one true face (``split_signs``).
+  A fused sign on one of the world's labelled props (posters, notices: "Free Wi-Fi",
+  "Keep left") is a text board, not a navigational sign; it is counted apart in
+  ``text_board_signs`` (a sign detector is right to find it; it carries no cues) and not as a
+  duplicate.
   The true position is the centre of the board's face (the simulator's sign pose is the
   middle of the board, half its thickness behind the face).
 * **structures** (``annotations`` detector): a true structure counts when it covered at
@@ -85,7 +89,7 @@ from typing import Any
 import cv2
 import numpy as np
 import shapely
-from shapely.geometry import Polygon, shape
+from shapely.geometry import Point, Polygon, shape
 
 from signscene.fuse import FusionConfig, SceneBuilder
 from signscene.geometry import backproject_depth, se3, transform_points, yaw_rotation
@@ -148,6 +152,24 @@ def box_footprint(centre: Sequence[float], size: Sequence[float], yaw: float) ->
     return Polygon(local @ np.array([[c, s], [-s, c]]) + np.asarray(centre[:2]))
 
 
+def text_boards(world: dict[str, Any], margin_m: float = 0.3) -> list[tuple[Polygon, float, float]]:
+    """Footprints (grown by ``margin_m``) and z ranges of the world's props that carry text."""
+    out = []
+    for prop in world.get("props", []):
+        if not prop.get("label"):
+            continue
+        box = prop["box"]
+        foot = box_footprint(box["centre"], box["size"], float(box["yaw_rad"])).buffer(margin_m)
+        z, dz = float(box["centre"][2]), float(box["size"][2]) / 2 + margin_m
+        out.append((foot, z - dz, z + dz))
+    return out
+
+
+def on_text_board(position: np.ndarray, boards: list[tuple[Polygon, float, float]]) -> bool:
+    point = Point(float(position[0]), float(position[1]))
+    return any(lo <= position[2] <= hi and foot.contains(point) for foot, lo, hi in boards)
+
+
 def true_structures(world: dict[str, Any]) -> list[TrueStructure]:
     return [
         TrueStructure(
@@ -166,7 +188,9 @@ def angle_deg(a: np.ndarray, b: np.ndarray) -> float:
 # --- metrics --------------------------------------------------------------------------------
 
 
-def sign_metrics(scene: SignScene, truths: list[TrueSign], visible: set[int]) -> dict[str, Any]:
+def sign_metrics(
+    scene: SignScene, truths: list[TrueSign], visible: set[int], boards: list[tuple[Polygon, float, float]] = ()  # type: ignore[assignment]
+) -> dict[str, Any]:
     """Per-scenario sign errors, found and duplicate counts (see the module docstring)."""
     fused = [(s.position, s.normal) for s in scene.signs]
     position_errors, normal_errors, found = [], [], 0
@@ -182,7 +206,7 @@ def sign_metrics(scene: SignScene, truths: list[TrueSign], visible: set[int]) ->
             position_errors.append(dist)
             normal_errors.append(angle_deg(normal, t.normal))
     matched: Counter[int] = Counter()
-    back_face = false_positive = 0
+    back_face = false_positive = text_board = 0
     for p, n in fused:
         candidates = [(float(np.linalg.norm(p - t.centre)), t) for t in truths if angle_deg(n, t.normal) < 90.0]
         dist, best = min(candidates, key=lambda dt: dt[0], default=(np.inf, None))
@@ -190,6 +214,8 @@ def sign_metrics(scene: SignScene, truths: list[TrueSign], visible: set[int]) ->
             matched[best.id] += 1
         elif any(np.linalg.norm(p - t.centre) <= MATCH_M for t in truths):
             back_face += 1
+        elif on_text_board(p, boards):
+            text_board += 1
         else:
             false_positive += 1
     split = sum(c - 1 for c in matched.values() if c > 1)
@@ -202,6 +228,7 @@ def sign_metrics(scene: SignScene, truths: list[TrueSign], visible: set[int]) ->
         "back_face_signs": back_face,
         "false_positive_signs": false_positive,
         "split_signs": split,
+        "text_board_signs": text_board,
         "position_errors_m": position_errors,
         "normal_errors_deg": normal_errors,
     }
@@ -346,7 +373,7 @@ def evaluate_scenario(path: str, use_ocr: bool, config: FusionConfig) -> dict[st
         "env": ann.env_type,
         "outdoor": bool(world.get("outdoor", False)),
         "frames": len(scenario),
-        "signs": {name: sign_metrics(b.build(), signs_truth, sign_visible) for name, b in sign_builders.items()},
+        "signs": {name: sign_metrics(b.build(), signs_truth, sign_visible, text_boards(world)) for name, b in sign_builders.items()},
         "structures": structure_metrics(structure_builder.build(), structures_truth, structure_visible),
         "paths": {name: path_metrics(b.build().paths, walkable, observed) for name, b in path_builders.items()},
         "perception_ms_per_frame": {k: round(1000 * v / len(scenario), 1) for k, v in perception_s.items()},
@@ -641,7 +668,7 @@ def aggregate_signs(results: list[dict[str, Any]], name: str) -> dict[str, Any]:
         "sign_normal_error_deg_p90": round(float(np.percentile(nrm, 90)), 4) if nrm else None,
     }
     for key in ("signs_found", "signs_true", "signs_in_world", "signs_fused", "duplicate_signs", "back_face_signs",
-                "false_positive_signs", "split_signs"):
+                "false_positive_signs", "split_signs", "text_board_signs"):
         out[key] = sum(r[key] for r in rows)
     out["missed"] = [Path(r["path"]).name for r in results if name in r["signs"]
                      and r["signs"][name]["signs_found"] < r["signs"][name]["signs_true"]]
@@ -672,7 +699,8 @@ def per_scenario(r: dict[str, Any]) -> dict[str, Any]:
         "scenario": f"{p.parent.name}/{p.name}",
         "env": r["env"],
         "signs": {n: f"{m['signs_found']}/{m['signs_true']} found, {m['duplicate_signs']} dup "
-                     f"({m['back_face_signs']} back, {m['false_positive_signs']} fp, {m['split_signs']} split)"
+                     f"({m['back_face_signs']} back, {m['false_positive_signs']} fp, {m['split_signs']} split), "
+                     f"{m['text_board_signs']} text boards"
                   for n, m in r["signs"].items()},
         "structures": f"{r['structures']['structures_right_class']}/{r['structures']['structures_true']} right class, "
                       f"{r['structures']['structures_fused']} fused",

@@ -113,6 +113,14 @@ def test_sign_metrics_counts_back_faces_false_positives_and_splits() -> None:
     assert (m["signs_found"], m["signs_true"]) == (1, 1)
     assert m["position_errors_m"] == [pytest.approx(0.05)]
     assert (m["split_signs"], m["back_face_signs"], m["false_positive_signs"], m["duplicate_signs"]) == (1, 1, 1, 3)
+    # A labelled poster at (9, 4): the board found there is a text board, not a duplicate.
+    world = {"props": [{"kind": "poster", "label": "Keep Left",
+                        "box": {"centre": [9.0, 4.1, 2.0], "size": [0.05, 0.8, 1.0], "yaw_rad": 0.0}},
+                       {"kind": "bench", "label": "", "box": {"centre": [5.0, 0.0, 0.2], "size": [1, 1, 1], "yaw_rad": 0.0}}]}
+    boards = bench.text_boards(world)
+    assert len(boards) == 1
+    m = bench.sign_metrics(scene, truth, visible={0}, boards=boards)
+    assert (m["text_board_signs"], m["false_positive_signs"], m["duplicate_signs"]) == (1, 0, 2)
 
 
 # --- path voxel fusion ------------------------------------------------------------------------------
