@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from shapely.geometry import Point, Polygon
 
 from scenes import level_camera_pose
 from raycast import Board, Box, cast
@@ -154,6 +155,38 @@ def test_structure_oriented_box() -> None:
     assert yaw_err < np.radians(5)
     np.testing.assert_allclose(st_.size[:2], ESCALATOR.size[:2], atol=0.25)
     assert np.linalg.norm(st_.center[:2] - ESCALATOR.center[:2]) < 0.25
+
+
+def _fragments_scene(second: Box) -> SignScene:
+    """ESCALATOR seen alone first, then ``second`` (detected as escalator) alone."""
+    builder = SceneBuilder()
+    first_pose = level_camera_pose(0, 0, 1.5, np.arctan2(3, 4))
+    for i, pose in enumerate([first_pose, level_camera_pose(1, 0, 1.5, 0.7)]):
+        frame, ids = _frame(pose, i, (), (ESCALATOR, second))
+        builder.add(frame, structures=_detections(ids, 20 + i, "escalator"))
+    return builder.build()
+
+
+def test_structure_fragments_are_joined_and_neighbours_kept_apart() -> None:
+    direction = np.array([np.cos(ESCALATOR.yaw), np.sin(ESCALATOR.yaw), 0.0])
+    across = np.array([-direction[1], direction[0], 0.0])
+    # The escalator's other half: the same box continued 3 m along its length.
+    ahead = Box(center=ESCALATOR.center + 3.0 * direction, size=ESCALATOR.size, yaw=ESCALATOR.yaw)
+    (whole,) = _fragments_scene(ahead).structures
+    assert whole.observations == 2
+    assert whole.size[0] == pytest.approx(6.0, abs=0.35) and whole.size[1] == pytest.approx(1.2, abs=0.25)
+    footprint = Polygon(whole.corners_xy())
+    assert all(footprint.distance(Point(*box.center[:2])) < 0.3 for box in (ESCALATOR, ahead))
+    # A second escalator right beside it, each seen from its own outer side (two tracks whose
+    # points touch), stays a second escalator: joined, they would be twice as wide.
+    beside = Box(center=ESCALATOR.center + 1.2 * across, size=ESCALATOR.size, yaw=ESCALATOR.yaw)
+    yaw = float(np.arctan2(across[1], across[0]))
+    builder = SceneBuilder()
+    for i, (eye, heading) in enumerate([(ESCALATOR.center - 5 * across, yaw), (beside.center + 5 * across, yaw + np.pi)]):
+        frame, ids = _frame(level_camera_pose(eye[0], eye[1], 2.5, heading), i, (), (ESCALATOR, beside))
+        builder.add(frame, structures=_detections(ids, 20 + i, "escalator"))
+    pair = builder.build().structures
+    assert len(pair) == 2 and all(st_.size[1] == pytest.approx(1.2, abs=0.25) for st_ in pair)
 
 
 def test_oriented_box_hand_computed() -> None:

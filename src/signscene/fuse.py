@@ -538,6 +538,38 @@ class SceneBuilder:
                 merged.append(t)
         return sorted(merged, key=lambda t: t.id)
 
+    def _merge_structure_fragments(self) -> list[_StructureTrack]:
+        """Tracks with fragments of one structure joined (copies; the builder is unchanged).
+
+        A structure first seen in part (the foot of an escalator, one lift door) can start a
+        track that later views, gated on the other track's points, never join. Two tracks of
+        one class are one structure when their points touch (within two voxels) and their
+        union is no wider than the wider of them (plus a voxel): pieces along its length. Two
+        escalators side by side touch too, but their union is twice as wide, so they stay two.
+        """
+        cfg = self.config
+        touch_m = 2.0 * cfg.structure_voxel_m
+        merged: list[_StructureTrack] = []
+        for t in sorted(self._structures, key=lambda s: (-len(s.scores), s.cls.value, s.id)):
+            pts = t.points()
+            for m in merged:
+                if m.cls is not t.cls or len(pts) < 3:
+                    continue
+                mine = m.points()
+                if len(mine) < 3 or cKDTree(mine).query(pts, k=1)[0].min() > touch_m:
+                    continue
+                width = max(oriented_box_gravity(mine)[1][1], oriented_box_gravity(pts)[1][1])
+                if oriented_box_gravity(np.vstack([mine, pts]))[1][1] > width + cfg.structure_voxel_m:
+                    continue
+                m.voxels.merge(t.voxels)
+                m.scores = m.scores + t.scores
+                break
+            else:
+                copy = _VoxelCounter(t.voxels.voxel_m)
+                copy.merge(t.voxels)
+                merged.append(_StructureTrack(id=t.id, cls=t.cls, voxels=copy, scores=list(t.scores)))
+        return merged
+
     def build(self) -> SignScene:
         """The SignScene of everything added so far (the builder can keep going)."""
         cfg = self.config
@@ -565,7 +597,7 @@ class SceneBuilder:
                 )
             )
         structures = []
-        for t in sorted(self._structures, key=lambda s: (s.cls.value, s.id)):
+        for t in sorted(self._merge_structure_fragments(), key=lambda s: (s.cls.value, s.id)):
             pts = t.points()
             if len(pts) < 3:
                 continue
