@@ -124,7 +124,7 @@ def test_sim_build_ground_end_to_end(sim_root: Path, tmp_path: Path, capsys: pyt
 def test_backends_lists_every_role(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["backends", "--json"]) == 0
     roles = {b["role"] for b in json.loads(capsys.readouterr().out)}
-    assert roles == {"signs", "structures", "paths", "depth"}
+    assert roles == {"signs", "structures", "paths", "depth", "masks"}
 
 
 def test_parse_command_on_a_sign_texture(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

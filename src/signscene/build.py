@@ -37,6 +37,8 @@ class BuildConfig:
         paths: path segmenter name.
         depth: depth estimator name, or None to fuse the sensor depth at its own resolution
             (fastest; low-resolution depth is handled by the fusion).
+        masks: mask refiner name (e.g. ``"sam2"``) applied to the sign and structure
+            detections, or None to keep the detectors' own masks.
         stride: use every n-th frame.
         fusion: fusion parameters.
         backend_options: extra keyword options per role, e.g. ``{"signs": {"min_score": 0.5}}``.
@@ -46,6 +48,7 @@ class BuildConfig:
     structures: str | None = "annotations"
     paths: str = "seeded"
     depth: str | None = None
+    masks: str | None = None
     stride: int = 1
     fusion: FusionConfig = field(default_factory=FusionConfig)
     backend_options: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -87,14 +90,16 @@ def build_scene(
     )
     path_segmenter = _create("paths", config.paths, scenario, opts.get("paths", {}))
     depth_estimator = _create("depth", config.depth, scenario, opts.get("depth", {})) if config.depth else None
+    mask_refiner = _create("masks", config.masks, scenario, opts.get("masks", {})) if config.masks else None
     backends = {
         "signs": config.signs,
         "structures": config.structures or "none",
         "paths": config.paths,
         "depth": config.depth or "sensor-native",
+        "masks": config.masks or "detector",
     }
     builder = SceneBuilder(config.fusion, backends=backends)
-    timings = {"read": 0.0, "depth": 0.0, "signs": 0.0, "structures": 0.0, "paths": 0.0, "fuse": 0.0, "parse": 0.0}
+    timings = {"read": 0.0, "depth": 0.0, "signs": 0.0, "structures": 0.0, "paths": 0.0, "masks": 0.0, "fuse": 0.0, "parse": 0.0}
     failures: list[dict[str, Any]] = []
     done = 0
     for position in range(0, len(scenario), config.stride):
@@ -123,6 +128,13 @@ def build_scene(
             path_mask = path_segmenter.segment_paths(frame)
             t5 = time.perf_counter()
             timings["paths"] += t5 - t4
+            if mask_refiner is not None:
+                stage = "masks"
+                signs = mask_refiner.refine_masks(frame, signs)
+                structures = mask_refiner.refine_masks(frame, structures)
+                t6 = time.perf_counter()
+                timings["masks"] += t6 - t5
+                t5 = t6
             stage = "fuse"
             builder.add(frame, signs=signs, structures=structures, path_mask=path_mask, depth=depth)
             timings["fuse"] += time.perf_counter() - t5

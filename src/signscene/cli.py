@@ -74,6 +74,30 @@ def _progress(total: int, desc: str, quiet: bool):  # type: ignore[no-untyped-de
     return tqdm(total=total, desc=desc, unit="frame", disable=quiet or None, file=sys.stderr, leave=False)
 
 
+def _backend_options(args: argparse.Namespace, chosen: dict[str, str | None]) -> dict[str, dict[str, object]]:
+    """Per-role options: ``models_dir`` for the chosen model backends, then each ``--backend-option``."""
+    from signscene.errors import ConfigError
+    from signscene.perception.registry import list_backends
+
+    options: dict[str, dict[str, object]] = {}
+    if args.models_dir:
+        extras = {(str(i.role), i.name): i.extra for i in list_backends()}
+        for role, name in chosen.items():
+            if name and extras.get((role, name)) == "models":
+                options.setdefault(role, {})["models_dir"] = args.models_dir
+    for item in args.backend_option or []:
+        key, sep, value = item.partition("=")
+        role, dot, name = key.partition(".")
+        if not sep or not dot or role not in chosen:
+            raise ConfigError(f"--backend-option must be ROLE.OPTION=VALUE with ROLE one of {', '.join(chosen)}, got {item!r}")
+        try:
+            parsed: object = json.loads(value)
+        except json.JSONDecodeError:
+            parsed = value
+        options.setdefault(role, {})[name] = parsed
+    return options
+
+
 def _cmd_backends(args: argparse.Namespace) -> int:
     from signscene.perception.registry import list_backends
 
@@ -88,12 +112,39 @@ def _cmd_backends(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_rosbag_arguments(parser: argparse.ArgumentParser) -> None:
+    """Topic options for ROS bag input (None: found by message type, see signscene.io.rosbag)."""
+    group = parser.add_argument_group("ROS bag input (a .bag file or a rosbag2 folder)")
+    group.add_argument("--rgb-topic", default=None, help="sensor_msgs/Image or CompressedImage (default: auto, e.g. /camera/color/image_raw)")
+    group.add_argument("--depth-topic", default=None, help="depth registered to rgb (default: auto, e.g. /camera/aligned_depth_to_color/image_raw)")
+    group.add_argument("--info-topic", default=None, help="sensor_msgs/CameraInfo of the rgb images (default: auto, same namespace)")
+    group.add_argument("--odom-topic", default=None, help="nav_msgs/Odometry (default: the only one, else /tf)")
+    group.add_argument("--max-dt", type=float, default=0.05, help="largest rgb-depth stamp difference paired, seconds (default: 0.05)")
+
+
+def _rosbag_options(args: argparse.Namespace) -> dict[str, object]:
+    return {"rgb_topic": args.rgb_topic, "depth_topic": args.depth_topic, "info_topic": args.info_topic,
+            "odom_topic": args.odom_topic, "max_dt": args.max_dt}
+
+
+def _cmd_convert(args: argparse.Namespace) -> int:
+    from signscene.io.rosbag import convert_rosbag, open_rosbag
+
+    with open_rosbag(args.bag, strict=args.strict, **_rosbag_options(args)) as seq:  # type: ignore[arg-type]
+        with _progress(len(seq), "convert", args.quiet) as bar:
+            convert_rosbag(seq, args.out, on_frame=lambda n: bar.update(1))
+        skipped = f", skipped {len(seq.skipped)} rgb message(s) without depth or pose" if seq.skipped else ""
+        print(f"wrote {len(seq)} frames of {seq.root} ({seq.topics.rgb}, {seq.topics.depth}) to {args.out}{skipped}")
+    return 0
+
+
 def _cmd_build(args: argparse.Namespace) -> int:
     from signscene.build import BuildConfig, build_scene
-    from signscene.io import open_scenario
+    from signscene.io.rosbag import open_sequence
 
-    scenario = open_scenario(
-        args.scenario, camera_convention=args.camera_convention, strict=args.strict, bad_poses="raise" if args.strict else "skip"
+    scenario = open_sequence(
+        args.scenario, camera_convention=args.camera_convention, strict=args.strict, bad_poses="raise" if args.strict else "skip",
+        **_rosbag_options(args),
     )
     structures = args.structures
     if structures == "auto":
@@ -102,7 +153,11 @@ def _cmd_build(args: argparse.Namespace) -> int:
             log.info("no structure detector for real data without --structures; building without structures")
     elif structures == "none":
         structures = None
-    config = BuildConfig(signs=args.signs, structures=structures, paths=args.paths, depth=args.depth, stride=args.stride)
+    chosen = {"signs": args.signs, "structures": structures, "paths": args.paths, "depth": args.depth, "masks": args.masks}
+    config = BuildConfig(
+        signs=args.signs, structures=structures, paths=args.paths, depth=args.depth, masks=args.masks, stride=args.stride,
+        backend_options=_backend_options(args, chosen),
+    )
     parse_signs = None
     if args.parser != "none":
         from signscene.understand import make_scene_parser
@@ -292,6 +347,47 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _episode_base(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from signscene.sim.nav_episode import EpisodeConfig
+
+    return EpisodeConfig(signs=args.signs, vlm=args.vlm, vlm_options=_vlm_options(args) if args.vlm else None)
+
+
+def _cmd_navigate(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from signscene.sim.nav_episode import run_episode
+
+    cfg = replace(_episode_base(args), env=args.env, seed=args.seed, hops=args.hops, goal=args.goal)
+    out = Path(args.out)
+    rec = run_episode(cfg, out_dir=out, record_dir=args.record, name="episode")
+    if args.json:
+        print(json.dumps({k: v for k, v in rec.items() if k != "record"}, indent=2, sort_keys=True))
+        return 0 if rec["succeeded"] else 1
+    verdict = "reached" if rec["succeeded"] else "did not reach"
+    print(f"{rec['env']} seed {rec['seed']}: {verdict} {rec['goal']!r} ({rec['reason']})")
+    print(f"  signs read {rec['signs_read']}, legs {rec['legs']}, path {rec['path_m']:.1f} m "
+          f"(shortest {rec['shortest_m']:.1f} m, ratio {rec['path_ratio']}), robot time {rec['time_s']:.0f} s, "
+          f"bumps {rec['bumps']}")
+    print(f"  decision {rec['decision_ms']} ms, perception {rec['perception_ms']} ms/frame, "
+          f"control tick {rec['control_tick_ms']} ms, VLM calls {rec['vlm_calls']}")
+    print(f"  wrote {out / 'episode.png'}, {out / 'episode.json'}, {out / 'episode_maps'}/"
+          + (f", frames in {args.record}" if args.record else ""))
+    return 0 if rec["succeeded"] else 1
+
+
+def _cmd_navigate_bench(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from signscene.sim.nav_bench import run_navigate_bench
+
+    with tqdm(total=args.episodes, desc="navigate", unit="episode", disable=args.quiet or None, file=sys.stderr) as bar:
+        summary = run_navigate_bench(args.episodes, args.seed, args.out, base=_episode_base(args), env=args.env,
+                                     on_episode=lambda rec: bar.update(1))
+    print(json.dumps(summary, indent=2, sort_keys=True))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="signscene",
@@ -342,7 +438,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         epilog="Example: signscene build data/E1/S1 --out s1.signscene --json",
     )
-    build.add_argument("scenario", help="scenario folder (SiGNgapore layout)")
+    build.add_argument("scenario", help="scenario folder (SiGNgapore layout), ROS 1 .bag file or rosbag2 folder")
     build.add_argument("--out", required=True, help="output .signscene file")
     build.add_argument("--signs", default="ocr", help="sign detector (see `signscene backends`; default: ocr)")
     build.add_argument(
@@ -351,12 +447,36 @@ def build_parser() -> argparse.ArgumentParser:
     )
     build.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
     build.add_argument("--depth", default=None, help="depth estimator (default: the sensor depth at its own resolution)")
+    build.add_argument("--masks", default=None, help="mask refiner for sign/structure boxes, e.g. sam2 (default: the detector's masks)")
+    build.add_argument(
+        "--models-dir", default=None,
+        help="folder of local model folders for the [models] backends (default: $SIGNSCENE_MODELS); see README",
+    )
+    build.add_argument(
+        "--backend-option", action="append", metavar="ROLE.OPTION=VALUE",
+        help="extra backend option (JSON or text), repeatable, e.g. structures.thresholds=stairs=0.4,lift=0.25",
+    )
     build.add_argument("--parser", default="offline", help="sign parser: offline, vlm, agrawal, reasonnav, none (default: offline)")
     build.add_argument("--stride", type=int, default=1, help="use every n-th frame (default: 1)")
     build.add_argument("--camera-convention", choices=["opencv", "opengl"], default="opencv", help="camera axes of the stored poses")
     build.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     add_vlm_arguments(build)
+    add_rosbag_arguments(build)
     build.set_defaults(func=_cmd_build)
+
+    convert = sub.add_parser(
+        "convert",
+        help="convert a ROS 1 / ROS 2 bag into a scenario folder (SiGNgapore layout)",
+        description=(
+            "Pair each rgb message with the nearest depth and the pose (odometry or tf) at its stamp, and write "
+            "images/, depth/ (mm), odometry.csv and camera_matrix.csv, so a bag can go through `info` and `bench`."
+        ),
+        epilog="Example: signscene convert run.bag --out data/E1/S1 --rgb-topic /camera/color/image_raw",
+    )
+    convert.add_argument("bag", help="a .bag file (ROS 1) or a rosbag2 folder with metadata.yaml")
+    convert.add_argument("--out", required=True, help="new scenario folder, e.g. data/E1/S1")
+    add_rosbag_arguments(convert)
+    convert.set_defaults(func=_cmd_convert)
 
     grd = sub.add_parser(
         "ground",
@@ -461,6 +581,36 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=int, default=0, help="simulation seed (default: 0)")
     demo.add_argument("--jobs", type=int, default=max(1, min(2, os.cpu_count() or 1)), help="parallel processes (default: 2)")
     demo.set_defaults(func=_cmd_demo)
+
+    nav = sub.add_parser(
+        "navigate", help="one sign-following episode of a simulated robot in a multi-junction world",
+        description="Drive a simulated robot to --goal by reading signs (active SignScene at each junction). Writes a "
+        "top-down trajectory plot, the sign-centric map of each decision and the episode record to --out.",
+    )
+    nav.add_argument("--goal", default=None, help="destination text (default: the world's destination)")
+    nav.add_argument("--seed", type=int, default=0, help="world and noise seed (default: 0)")
+    nav.add_argument("--env", default="mall_a", help="environment type (default: mall_a)")
+    nav.add_argument("--hops", type=int, default=3, help="signs between the start and the destination (default: 3)")
+    nav.add_argument("--out", default="navigate-out", help="output folder (default: navigate-out)")
+    nav.add_argument("--record", metavar="DIR", default=None, help="also write the frames in the scenario layout")
+    nav.add_argument("--signs", choices=("sim-truth", "ocr"), default="sim-truth",
+                     help="sign board detector (default: sim-truth board masks; reading is always the parser's)")
+    nav.add_argument("--json", action="store_true", help="print the episode record as JSON")
+    add_vlm_arguments(nav)
+    nav.set_defaults(func=_cmd_navigate)
+
+    navb = sub.add_parser(
+        "navigate-bench", help="many sign-following episodes: success rate, path ratio, timings",
+        description="Episodes in the nine environment types in turn, destinations 2-4 signs away; writes "
+        "episodes.jsonl (as it goes), summary.json and per-episode plots and maps to --out.",
+    )
+    navb.add_argument("--episodes", type=int, default=20, help="number of episodes (default: 20)")
+    navb.add_argument("--seed", type=int, default=0, help="benchmark seed (default: 0)")
+    navb.add_argument("--env", default=None, help="one environment type for every episode (default: all in turn)")
+    navb.add_argument("--out", default="navigate-bench-out", help="output folder")
+    navb.add_argument("--signs", choices=("sim-truth", "ocr"), default="sim-truth", help="sign board detector")
+    add_vlm_arguments(navb)
+    navb.set_defaults(func=_cmd_navigate_bench)
     return parser
 
 

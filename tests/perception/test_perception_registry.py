@@ -80,7 +80,7 @@ def test_list_backends_covers_builtin_and_all_available() -> None:
         if (info.role.value, info.name) in BUILTIN:
             assert info.available, info.reason
             assert info.reason == "" and info.description and info.extra is None
-    assert [i.name for i in list_backends("paths")] == ["annotations", "geometric", "seeded"]
+    assert [i.name for i in list_backends("paths")] == ["annotations", "geometric", "sam2-path", "seeded"]
 
 
 def test_import_loads_no_backend() -> None:
@@ -95,12 +95,12 @@ def test_import_loads_no_backend() -> None:
 
 
 def test_unknown_name_lists_known_ones() -> None:
-    with pytest.raises(BackendError, match="known paths backends: annotations, geometric, seeded"):
+    with pytest.raises(BackendError, match="known paths backends: annotations, geometric, sam2-path, seeded"):
         create("paths", "genie")
 
 
 def test_unknown_role() -> None:
-    with pytest.raises(BackendError, match="roles: signs, structures, paths, depth"):
+    with pytest.raises(BackendError, match="roles: signs, structures, paths, depth, masks"):
         create("segmentation", "seeded")
 
 

@@ -10,6 +10,7 @@ backend that made it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Protocol, runtime_checkable
@@ -29,6 +30,7 @@ __all__ = [
     "StructureDetector",
     "PathSegmenter",
     "DepthEstimator",
+    "MaskRefiner",
     "box_from_mask",
     "require_depth",
     "resize_mask",
@@ -52,6 +54,8 @@ class Role(StrEnum):
     """:class:`PathSegmenter`: the traversable area as a mask."""
     DEPTH = "depth"
     """:class:`DepthEstimator`: dense metric depth at the RGB resolution."""
+    MASKS = "masks"
+    """:class:`MaskRefiner`: masks for detections that only have boxes."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -122,6 +126,15 @@ class DepthEstimator(Protocol):
 
     def estimate_depth(self, frame: Frame) -> DepthEstimate:
         """Depth at the RGB resolution (see :class:`DepthEstimate`)."""
+        ...
+
+
+@runtime_checkable
+class MaskRefiner(Protocol):
+    """Turns detections (boxes, or coarse masks) into object masks."""
+
+    def refine_masks(self, frame: Frame, detections: Sequence[Detection]) -> list[Detection]:
+        """The same detections, in order, each with an (H, W) bool mask at the RGB resolution."""
         ...
 
 

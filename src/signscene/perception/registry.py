@@ -26,7 +26,14 @@ from dataclasses import dataclass
 from typing import Any, Literal, overload
 
 from signscene.errors import BackendError, ConfigError
-from signscene.perception.base import DepthEstimator, PathSegmenter, Role, SignDetector, StructureDetector
+from signscene.perception.base import (
+    DepthEstimator,
+    MaskRefiner,
+    PathSegmenter,
+    Role,
+    SignDetector,
+    StructureDetector,
+)
 
 __all__ = ["BackendSpec", "BackendInfo", "register", "unregister", "create", "list_backends", "backend_names"]
 
@@ -35,6 +42,7 @@ _PROTOCOLS: dict[Role, type] = {
     Role.STRUCTURES: StructureDetector,
     Role.PATHS: PathSegmenter,
     Role.DEPTH: DepthEstimator,
+    Role.MASKS: MaskRefiner,
 }
 
 
@@ -130,6 +138,62 @@ _BUILTIN: tuple[BackendSpec, ...] = (
         name="densify",
         target=f"{_P}.depth:JointBilateralDepthEstimator",
         description="sparse or low-resolution sensor depth upsampled edge-aware, guided by the RGB image",
+    ),
+    BackendSpec(
+        role=Role.SIGNS,
+        name="grounding-dino",
+        target=f"{_P}.models.detect:GroundingDinoSignDetector",
+        description="GroundingDINO prompted with 'sign' (local weights: --models-dir)",
+        requires=("torch", "transformers"),
+        extra="models",
+    ),
+    BackendSpec(
+        role=Role.SIGNS,
+        name="owlv2",
+        target=f"{_P}.models.detect:Owlv2SignDetector",
+        description="OWLv2 prompted with 'sign' (local weights: --models-dir)",
+        requires=("torch", "transformers"),
+        extra="models",
+    ),
+    BackendSpec(
+        role=Role.STRUCTURES,
+        name="grounding-dino",
+        target=f"{_P}.models.detect:GroundingDinoStructureDetector",
+        description="GroundingDINO prompted with escalator, stairs, lift, travelator (local weights)",
+        requires=("torch", "transformers"),
+        extra="models",
+    ),
+    BackendSpec(
+        role=Role.STRUCTURES,
+        name="owlv2",
+        target=f"{_P}.models.detect:Owlv2StructureDetector",
+        description="OWLv2 prompted with escalator, stairs, lift, travelator (local weights)",
+        requires=("torch", "transformers"),
+        extra="models",
+    ),
+    BackendSpec(
+        role=Role.MASKS,
+        name="sam2",
+        target=f"{_P}.models.sam2:Sam2MaskRefiner",
+        description="SAM2 masks prompted with the detectors' boxes (local weights)",
+        requires=("torch", "transformers"),
+        extra="models",
+    ),
+    BackendSpec(
+        role=Role.PATHS,
+        name="sam2-path",
+        target=f"{_P}.models.sam2:Sam2PathSegmenter",
+        description="SAM2 prompted with points along the image bottom, GeNIE recipe (local weights)",
+        requires=("torch", "transformers"),
+        extra="models",
+    ),
+    BackendSpec(
+        role=Role.DEPTH,
+        name="depth-anything",
+        target=f"{_P}.models.depth:DepthAnythingDepthEstimator",
+        description="Depth Anything metric depth, aligned to sensor depth when present (local weights)",
+        requires=("torch", "transformers"),
+        extra="models",
     ),
 )
 
@@ -259,6 +323,8 @@ def create(role: Literal[Role.STRUCTURES, "structures"], name: str, **options: A
 def create(role: Literal[Role.PATHS, "paths"], name: str, **options: Any) -> PathSegmenter: ...
 @overload
 def create(role: Literal[Role.DEPTH, "depth"], name: str, **options: Any) -> DepthEstimator: ...
+@overload
+def create(role: Literal[Role.MASKS, "masks"], name: str, **options: Any) -> MaskRefiner: ...
 @overload
 def create(role: Role | str, name: str, **options: Any) -> Any: ...
 def create(role: Role | str, name: str, **options: Any) -> Any:
