@@ -279,9 +279,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     from signscene.bench.run import BenchConfig, run_benchmark
 
+    chosen = {"signs": args.signs, "structures": args.structures, "paths": args.paths, "depth": args.depth, "masks": args.masks}
     config = BenchConfig(
         method=args.method, signs=args.signs, paths=args.paths, structures=args.structures, parser=args.parser,
         reasoner=args.reasoner, vlm=args.vlm, threshold=args.threshold, stride=args.stride,
+        depth=args.depth, masks=args.masks, backend_options=_backend_options(args, chosen),
         vlm_options=_vlm_options(args),
     )
     with tqdm(desc=f"bench {args.method}", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
@@ -551,6 +553,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--signs", default="ocr", help="sign detector (default: ocr)")
     bench.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
     bench.add_argument("--structures", default="auto", help="structure detector, auto or none (default: auto)")
+    bench.add_argument("--depth", default=None, help="depth estimator (default: the sensor depth)")
+    bench.add_argument("--masks", default=None, help="mask refiner for sign/structure boxes, e.g. sam2 (default: none)")
+    bench.add_argument("--models-dir", default=None, help="local model folders for the [models] backends (default: $SIGNSCENE_MODELS)")
+    bench.add_argument("--backend-option", action="append", metavar="ROLE.OPTION=VALUE", help="extra backend option, repeatable")
     bench.add_argument("--parser", default="offline", help="offline, vlm, agrawal, reasonnav (default: offline)")
     bench.add_argument("--reasoner", choices=["geometric", "vlm"], default="geometric")
     bench.add_argument("--threshold", type=float, default=90.0, help="location match threshold (default: 90)")

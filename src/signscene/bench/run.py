@@ -61,6 +61,9 @@ class BenchConfig:
         threshold: location match threshold (0..100).
         stride: use every n-th frame.
         max_views: views parsed per sign (``no-temporal``: 1).
+        depth: depth estimator for the build, or None (sensor depth).
+        masks: mask refiner for the detections' boxes (e.g. ``sam2``), or None.
+        backend_options: extra options per perception role (e.g. ``models_dir``).
     """
 
     method: str = "signscene"
@@ -73,6 +76,9 @@ class BenchConfig:
     threshold: float = 90.0
     stride: int = 1
     max_views: int = 3
+    depth: str | None = None
+    masks: str | None = None
+    backend_options: dict[str, dict[str, Any]] = field(default_factory=dict)
     vlm_options: dict[str, Any] = field(default_factory=dict)
     """``cache_path``, ``no_cache``, ``replay`` for the VLM (never a key)."""
 
@@ -119,7 +125,10 @@ def build_for_method(scenario: Scenario, config: BenchConfig) -> SignScene:
         structures = "annotations" if scenario.annotations_dir is not None else None
     elif structures == "none":
         structures = None
-    build = BuildConfig(signs=config.signs, structures=structures, paths=config.paths, stride=config.stride)
+    build = BuildConfig(
+        signs=config.signs, structures=structures, paths=config.paths, depth=config.depth, masks=config.masks,
+        stride=config.stride, backend_options=config.backend_options,
+    )
     parse = make_scene_parser(config.parser, vlm_spec=config.vlm, vlm_options=config.vlm_options, max_views=config.max_views)
     if config.method in ("signscene", "no-temporal"):
         return build_scene(scenario, build, parse_signs=parse)

@@ -56,3 +56,26 @@ def test_bad_backend_option_is_a_clear_error(tmp_path: Path, capsys: pytest.Capt
                "--backend-option", "thresholds=0.2"])
     assert rc == 1
     assert "ROLE.OPTION=VALUE" in capsys.readouterr().err
+
+
+def test_bench_with_model_backends(models_dir: Path, tmp_path: Path, no_network: list[object]) -> None:
+    from signscene.sim.dataset import DatasetConfig, simulate_dataset
+    from signscene.sim.record import RecordConfig
+
+    data = tmp_path / "data"
+    simulate_dataset(data, DatasetConfig(seed=2, env_types=("mall_a",), scenarios_per_env=1, tasks_per_env=0,
+                                         record=RecordConfig(width=160, height=120, frames=4, query_walk_frames=1)))
+    out = tmp_path / "run"
+    rc = main([
+        "-q", "bench", str(data), "--out", str(out), "--signs", "grounding-dino", "--structures", "none",
+        "--masks", "sam2", "--paths", "annotations", "--models-dir", str(models_dir),
+        "--backend-option", "signs.threshold=0.0", "--backend-option", "masks.device=cpu",
+    ])
+    assert rc == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["config"]["masks"] == "sam2"
+    assert summary["config"]["backend_options"]["signs"] == {"models_dir": str(models_dir), "threshold": 0.0}
+    (scene_file,) = (out / "scenes").glob("*.signscene")
+    assert SignScene.load(scene_file).provenance["backends"]["masks"] == "sam2"
+    assert summary["queries"]["total"] >= 1
+    assert no_network == []
