@@ -114,3 +114,28 @@ def test_bench_queries_from_annotations_and_tasks(dataset: Path) -> None:
     task = read_task(dataset / "E1" / "T1")
     first = next(q for q in queries if q.scenario == "S1" and q.destination == task.destination)
     assert first.answer == task.ground_truth[0]
+
+
+def test_queries_ask_only_for_places_on_signs_the_recording_reads(dataset: Path) -> None:
+    # The paper's queries target locations on visible signs; here: a sign whose face the frames
+    # show within 60 degrees of head-on, in at least two frames.
+    from signscene.sim.instances import InstanceKind, decode_instance
+
+    for n in (1, 2, 3):
+        root = dataset / "E1" / f"S{n}"
+        sc = open_scenario(root)
+        ann = read_annotations(root)
+        world = World.from_json_dict(ann.world)
+        seen: dict[int, int] = {}
+        for i in range(len(sc)):
+            eye = sc.world_from_camera[i][:3, 3]  # drifted, close to the true pose
+            for iid in np.unique(ann.mask(int(sc.frame_ids[i]))).tolist():
+                ref = decode_instance(int(iid)) if iid else None
+                if ref is None or ref.kind is not InstanceKind.SIGN:
+                    continue
+                board = world.signs[ref.object_id]
+                to_eye = eye - board.centre
+                if board.face_normal @ to_eye >= np.cos(np.deg2rad(65.0)) * np.linalg.norm(to_eye):
+                    seen[board.id] = seen.get(board.id, 0) + 1
+        for q in ann.queries:
+            assert seen.get(q.sign_id, 0) >= 2, (n, q.destination, q.sign_id, seen)

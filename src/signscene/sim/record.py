@@ -5,8 +5,9 @@ every frame, degrades depth like an iPhone LiDAR (or keeps it dense), adds odome
 an IMU, and writes it all with :class:`~signscene.io.ScenarioWriter`. It then picks the frame
 that sees the most branches and places up to four lettered options there, one per branch
 (a floor point a few metres into a path, or the foot of a structure), each visible and with
-valid depth; every destination on the signs whose branch has an option becomes a query,
-whose correct letter is its branch's option. ``annotations/`` gets the instance masks, the
+valid depth; every destination on the signs the recording reads (their face seen within 60
+degrees of head-on and large enough in at least two frames) whose branch has an option
+becomes a query, whose correct letter is its branch's option. ``annotations/`` gets the instance masks, the
 world and the queries' truth.
 """
 
@@ -35,6 +36,12 @@ __all__ = ["RecordConfig", "RecordedScenario", "record_scenario", "default_intri
 
 IMU_RATE_HZ = 100.0
 QUERY_VIEW_HEIGHT_M = 1.5
+READABLE_MAX_ANGLE_DEG = 60.0
+"""A sign's face counts as read in a frame seen within this angle of head-on ..."""
+READABLE_MIN_AREA = 0.004
+"""... covering at least this fraction of the image (about 1200 pixels at 640x480) ..."""
+READABLE_MIN_FRAMES = 2
+"""... in at least this many frames. Queries ask only for places on signs read so."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -189,6 +196,7 @@ def record_scenario(world: World, out_dir: str | Path, *, seed: int, config: Rec
     true_poses = np.concatenate([true_poses, walk_poses])
     stored = apply_drift(true_poses, DriftModel(), np.random.default_rng([seed, 2])) if cfg.drift else true_poses
     instances: dict[int, dict[str, object]] = {}
+    readable: dict[int, int] = {}
     best: tuple[int, int, dict[int, tuple[float, float]]] | None = None
     annotations = AnnotationWriter(out_dir)
     with ScenarioWriter(out_dir, intrinsics=k) as writer:
@@ -211,6 +219,8 @@ def record_scenario(world: World, out_dir: str | Path, *, seed: int, config: Rec
                     if ref.kind is InstanceKind.STRUCTURE and ref.object_id is not None:
                         info["class"] = world.structures[ref.object_id].structure_class.value
                     instances[int(iid)] = info
+            for sign in _readable_signs(world, ids, pose, cfg.width * cfg.height):
+                readable[sign] = readable.get(sign, 0) + 1
             if i == len(times) - 1:
                 best = (i, 0, _visible_options(res.depth, pose, k, points))
         imu_t = np.arange(0.0, float(times[-1]) + 1e-9, 1.0 / IMU_RATE_HZ)
@@ -221,7 +231,8 @@ def record_scenario(world: World, out_dir: str | Path, *, seed: int, config: Rec
         imu_poses[~in_path] = true_poses[later]
         accel, gyro = synthesize_imu(imu_t, imu_poses, np.random.default_rng([seed, 3]))
         writer.write_imu(ImuData(timestamps=np.round(imu_t, 6), accel=accel, gyro=gyro))
-        queries, option_branches, query_frame = _make_query(world, best, cfg.max_options)
+        read = {sign for sign, count in readable.items() if count >= READABLE_MIN_FRAMES}
+        queries, option_branches, query_frame = _make_query(world, best, cfg.max_options, read)
         if option_branches:
             writer.write_query(
                 Query(options=tuple(QueryOption(letter=l, point_uv=best[2][b], frame_id=query_frame)  # type: ignore[index]
@@ -232,9 +243,34 @@ def record_scenario(world: World, out_dir: str | Path, *, seed: int, config: Rec
                             option_branches=option_branches)
 
 
+def _readable_signs(world: World, ids: np.ndarray, world_from_camera: np.ndarray, image_area: int) -> list[int]:
+    """Signs whose face this frame sees well enough to read (see ``READABLE_*``)."""
+    out = []
+    eye = world_from_camera[:3, 3]
+    cos_max = np.cos(np.deg2rad(READABLE_MAX_ANGLE_DEG))
+    values, counts = np.unique(ids, return_counts=True)
+    for iid, count in zip(values.tolist(), counts.tolist(), strict=True):
+        if not iid or count < READABLE_MIN_AREA * image_area:
+            continue
+        ref = decode_instance(int(iid))
+        if ref.kind is not InstanceKind.SIGN or ref.object_id is None:
+            continue
+        board = world.signs[ref.object_id]
+        to_eye = eye - board.centre
+        if board.face_normal @ to_eye >= cos_max * np.linalg.norm(to_eye):
+            out.append(ref.object_id)
+    return out
+
+
 def _make_query(
-    world: World, best: tuple[int, int, dict[int, tuple[float, float]]] | None, max_options: int
+    world: World, best: tuple[int, int, dict[int, tuple[float, float]]] | None, max_options: int,
+    readable: set[int] | None = None,
 ) -> tuple[list[QueryTruth], dict[str, int], int | None]:
+    """The query's options and truths; destinations only from ``readable`` signs (None: all).
+
+    The paper's queries target a location on one of the *visible* signs: a sign the recording
+    passes only from behind or far away cannot be read, by any method, from its frames.
+    """
     if best is None or len(best[2]) < 2:
         return [], {}, None
     frame, _, visible = best
@@ -247,6 +283,8 @@ def _make_query(
     queries = []
     seen: set[str] = set()
     for sign in world.signs:
+        if readable is not None and sign.id not in readable:
+            continue
         for row in sign.rows:
             if row.branch_id is None or row.branch_id not in letter_of or row.location in seen:
                 continue
