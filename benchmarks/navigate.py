@@ -1,0 +1,58 @@
+"""Sign-following navigation on the simulated robot (issue "active perception and navigation").
+
+Prints one JSON object: success rate and mean path ratio (path length over the shortest
+collision-free path, successful episodes) over ``--episodes`` episodes of
+``signscene navigate-bench`` (environments in turn, destinations 2-4 signs away, offline
+parser and geometric reasoner, simulator-truth board masks unless ``--signs ocr``), and the
+costs that decide whether the loop keeps up with a 10 Hz camera on one core:
+
+* ``perception_ms``/``perception_ms_p90``: per camera frame processed (detection on the
+  frame, fusion of its signs, structures and floor into the local map), rendering excluded;
+* ``control_tick_ms``: one 0.1 s control tick (controller and simulation step);
+* ``decision_ms``: one decision (reading a sign from its aligned views, or grounding the
+  goal: matching, map render, reasoning), excluding any VLM call (none offline).
+
+Run: ``OMP_NUM_THREADS=1 python benchmarks/navigate.py --episodes 20``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from dataclasses import replace
+
+import numpy as np
+
+from signscene.sim.nav_bench import run_navigate_bench
+from signscene.sim.nav_episode import EpisodeConfig
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=5)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--signs", choices=("sim-truth", "ocr"), default="sim-truth")
+    args = parser.parse_args()
+    records = []
+    with tempfile.TemporaryDirectory() as out:
+        summary = run_navigate_bench(args.episodes, args.seed, out, base=replace(EpisodeConfig(), signs=args.signs),
+                                     on_episode=records.append)
+    p90 = [r["perception_ms_p90"] for r in records if r.get("perception_ms_p90") is not None]
+    print(json.dumps({
+        "episodes": summary["episodes"],
+        "success_rate": summary["success_rate"],
+        "mean_path_ratio": summary["mean_path_ratio"],
+        "signs_read": summary["signs_read"],
+        "decision_ms": summary["decision_ms"],
+        "perception_ms": summary["perception_ms"],
+        "perception_ms_p90": round(float(np.max(p90)), 3) if p90 else None,
+        "control_tick_ms": summary["control_tick_ms"],
+        "wall_s_per_episode": round(float(np.mean([r["wall_s"] for r in records])), 2),
+        "signs": args.signs,
+        "failures": summary["failures"],
+    }, sort_keys=True))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,82 @@
+"""The sign-following navigation benchmark (``signscene navigate-bench``).
+
+Episode ``i`` of a benchmark with seed ``s`` runs in environment ``ENVS[i % 9]`` (or the one
+given), on a world seeded from ``(s, i)``, with the destination 2 to 4 signs away
+(:func:`~signscene.sim.nav_episode.episode_hops`). Records are appended to
+``episodes.jsonl`` as each episode finishes; ``summary.json`` aggregates them.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from signscene.sim.dataset import ENV_ORDER
+from signscene.sim.nav_episode import EpisodeConfig, episode_hops, run_episode
+
+__all__ = ["episode_config", "run_navigate_bench", "summarize"]
+
+
+def _seed(*parts: int) -> int:
+    return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1)[0] & 0x7FFFFFFF)
+
+
+def episode_config(base: EpisodeConfig, seed: int, episode: int, env: str | None = None) -> EpisodeConfig:
+    """The configuration of bench episode ``episode`` (see the module docstring)."""
+    chosen = env if env is not None else ENV_ORDER[episode % len(ENV_ORDER)].value
+    return replace(base, env=chosen, seed=_seed(seed, episode), hops=episode_hops(seed, episode), goal=None)
+
+
+def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """``summary.json``: success rate, path ratio over successful episodes, signs read, VLM calls, timings."""
+    ok = [r for r in records if r["succeeded"]]
+    ratios = [r["path_ratio"] for r in ok if r.get("path_ratio") is not None]
+    dms = [r["decision_ms"] for r in records if r.get("decision_ms") is not None]
+    pms = [r["perception_ms"] for r in records if r.get("perception_ms") is not None]
+    ticks = [r["control_tick_ms"] for r in records if r.get("control_tick_ms") is not None]
+    failures: dict[str, int] = {}
+    for r in records:
+        if not r["succeeded"]:
+            failures[r["reason"]] = failures.get(r["reason"], 0) + 1
+    n = len(records)
+    return {
+        "episodes": n,
+        "succeeded": len(ok),
+        "success_rate": round(len(ok) / n, 4) if n else None,
+        "mean_path_ratio": round(float(np.mean(ratios)), 4) if ratios else None,
+        "signs_read": int(sum(r["signs_read"] for r in records)),
+        "vlm_calls": int(sum(r["vlm_calls"] for r in records)),
+        "decision_ms": round(float(np.mean(dms)), 3) if dms else None,
+        "perception_ms": round(float(np.mean(pms)), 3) if pms else None,
+        "control_tick_ms": round(float(np.mean(ticks)), 4) if ticks else None,
+        "failures": dict(sorted(failures.items())),
+    }
+
+
+def run_navigate_bench(episodes: int, seed: int, out_dir: str | Path, *, base: EpisodeConfig | None = None,
+                       env: str | None = None, on_episode: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
+    """Run ``episodes`` episodes; writes ``episodes.jsonl``, ``summary.json``, plots and maps under ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    base = base or EpisodeConfig()
+    path = out / "episodes.jsonl"
+    path.unlink(missing_ok=True)
+    records = []
+    with path.open("a", encoding="utf-8") as sink:
+        for i in range(episodes):
+            cfg = episode_config(base, seed, i, env)
+            rec = run_episode(cfg, out_dir=out / "episodes", name=f"ep{i:03d}")
+            rec["episode"] = i
+            sink.write(json.dumps(rec, sort_keys=True) + "\n")
+            sink.flush()
+            records.append(rec)
+            if on_episode is not None:
+                on_episode(rec)
+    summary = {"seed": seed, "pipeline": "vlm" if base.vlm else "offline", "signs_detector": base.signs, **summarize(records)}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    return summary

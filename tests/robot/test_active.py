@@ -1,0 +1,108 @@
+"""The active SignScene state machine and sign-following navigation on a simulated robot."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from signscene.reason.geometric import GeometricReasoner
+from signscene.robot.active import ActiveConfig, ActiveSignScene, Perception, State
+from signscene.robot.base import wrap_angle
+from signscene.robot.navigate import NavigateConfig
+from signscene.sim.nav_episode import EpisodeConfig, run_episode
+from signscene.sim.nav_world import build_nav_world
+from signscene.sim.robot import SimRobot
+from signscene.sim.truth import SimTruthPathSegmenter, SimTruthSignDetector, SimTruthStructureDetector
+from signscene.understand import make_parser
+
+ONE_SIGN = EpisodeConfig(env="hospital_a", seed=1, hops=1)
+TIMING = ("decision_ms", "perception_ms", "perception_ms_p90", "control_tick_ms", "wall_s")
+
+
+def _agent(nav, **config):
+    robot = SimRobot(nav, np.random.default_rng(0))
+    perception = Perception(signs=SimTruthSignDetector(robot), paths=SimTruthPathSegmenter(robot),
+                            structures=SimTruthStructureDetector(robot))
+    agent = ActiveSignScene(robot, perception, make_parser("offline"), GeometricReasoner(),
+                            ActiveConfig(**config), done=robot.at_destination)
+    return robot, agent
+
+
+@pytest.fixture(scope="module")
+def episode(tmp_path_factory):
+    out = tmp_path_factory.mktemp("nav")
+    return out, run_episode(ONE_SIGN, out_dir=out, record_dir=out / "rec", name="ep")
+
+
+def test_leg_walks_through_every_state_in_order(episode):
+    _, rec = episode
+    path = [(t["from"], t["to"]) for t in rec["record"]["transitions"]]
+    expected = [(None, "search"), ("search", "approach"), ("approach", "parse"), ("parse", "explore"),
+                ("explore", "ground"), ("ground", "go"), ("go", "done")]
+    it = iter(path)
+    assert all(step in it for step in expected), path  # in this order (other steps may come between)
+    assert all(t["reason"] for t in rec["record"]["transitions"])
+
+
+def test_alignment_and_reading(episode):
+    _, rec = episode
+    nav = build_nav_world(ONE_SIGN.env, ONE_SIGN.seed, hops=1)
+    assert abs(rec["record"]["alignments"][0]["yaw_error_deg"]) <= 3.0  # against the estimated normal
+    # The sign read is the true sign 0 and the goal matched its row.
+    read = np.asarray(rec["record"]["signs_read"][0]["position"])
+    sign = nav.junctions[0].world.signs[0]
+    assert np.linalg.norm(read[:2] - nav.to_global(0, sign.centre[:2])[0]) < 0.3
+    assert rec["record"]["decisions"][0]["matched"]["location"] == nav.destination
+
+
+def test_estimated_pose_at_reading_time_faces_the_true_normal():
+    nav = build_nav_world(ONE_SIGN.env, ONE_SIGN.seed, hops=1)
+    robot, agent = _agent(nav)
+    agent.begin_leg(nav.destination)
+    for _ in range(4):  # the first sign may need a search advance or two
+        state, _ = agent.search()
+        if state is not State.SEARCH:
+            break
+    assert state is State.APPROACH
+    state, why = agent.approach()
+    assert state is State.PARSE, why
+    sign = nav.junctions[0].world.signs[0]
+    g = nav.junctions[0].global_from_local
+    n = g[:2, :2] @ sign.face_normal[:2]
+    facing = math.atan2(-n[1], -n[0])
+    assert abs(math.degrees(wrap_angle(robot.true_pose().yaw - facing))) < 5.0
+    state, why = agent.parse()
+    assert state is State.EXPLORE, why
+
+
+def test_goal_on_no_sign_gives_up_honestly():
+    cfg = dataclasses.replace(ONE_SIGN, goal="Quantum Teleporter Bay",
+                              navigate=NavigateConfig(active=ActiveConfig(max_advances=2)))
+    rec = run_episode(cfg)
+    assert not rec["succeeded"] and rec["reason"].startswith("gave up: no unread sign found")
+    reasons = [t["reason"] for t in rec["record"]["transitions"]]
+    assert any("is not on this sign" in r for r in reasons)
+    assert rec["record"]["transitions"][-1]["to"] == "failed"
+    assert rec["record"]["decisions"] == []
+
+
+def _strip(rec):
+    rec = {k: v for k, v in rec.items() if k not in TIMING}
+    rec["record"] = {k: v for k, v in rec["record"].items() if k not in TIMING}
+    return json.dumps(rec, sort_keys=True)
+
+
+def test_episode_succeeds_and_is_deterministic(episode):
+    out, a = episode
+    assert a["succeeded"] and a["reason"] == "destination reached"
+    assert a["signs_read"] >= 1 and a["vlm_calls"] == 0
+    assert 1.0 <= a["path_ratio"] <= 2.0
+    assert (out / "ep.png").stat().st_size > 10_000
+    assert list((out / "ep_maps").glob("decision_*.png"))
+    assert (out / "rec" / "odometry.csv").exists() and list((out / "rec" / "images").glob("*.png"))
+    b = run_episode(ONE_SIGN)
+    assert _strip(a) == _strip(b)
