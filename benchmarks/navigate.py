@@ -44,6 +44,7 @@ def main() -> None:
         "success_rate": summary["success_rate"],
         "mean_path_ratio": summary["mean_path_ratio"],
         "signs_read": summary["signs_read"],
+        "backtracks": summary["backtracks"],
         "decision_ms": summary["decision_ms"],
         "perception_ms": summary["perception_ms"],
         "perception_ms_p90": round(float(np.max(p90)), 3) if p90 else None,

@@ -373,8 +373,10 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
           f"bumps {rec['bumps']}")
     print(f"  decision {rec['decision_ms']} ms, perception {rec['perception_ms']} ms/frame, "
           f"control tick {rec['control_tick_ms']} ms, VLM calls {rec['vlm_calls']}")
+    if rec.get("backtracks"):
+        print(f"  backtracked {rec['backtracks']} time(s) to a junction to take another branch")
     print(f"  wrote {out / 'episode.png'}, {out / 'episode.json'}, {out / 'episode_maps'}/"
-          + (f", frames in {args.record}" if args.record else ""))
+          + (f", {len(rec['recorded'])} decision scenario(s) in {Path(args.record) / 'E1'}/" if args.record else ""))
     return 0 if rec["succeeded"] else 1
 
 
@@ -598,7 +600,9 @@ def build_parser() -> argparse.ArgumentParser:
     nav.add_argument("--env", default="mall_a", help="environment type (default: mall_a)")
     nav.add_argument("--hops", type=int, default=3, help="signs between the start and the destination (default: 3)")
     nav.add_argument("--out", default="navigate-out", help="output folder (default: navigate-out)")
-    nav.add_argument("--record", metavar="DIR", default=None, help="also write the frames in the scenario layout")
+    nav.add_argument("--record", metavar="DIR", default=None,
+                     help="also write each junction decision as a scenario DIR/E1/S<k>/ (SiGNgapore layout with a "
+                     "query and simulator truth) that `signscene bench DIR --signs annotations --paths annotations` grades")
     nav.add_argument("--signs", choices=("sim-truth", "ocr"), default="sim-truth",
                      help="sign board detector (default: sim-truth board masks; reading is always the parser's)")
     nav.add_argument("--json", action="store_true", help="print the episode record as JSON")

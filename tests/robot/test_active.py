@@ -91,7 +91,7 @@ def test_goal_on_no_sign_gives_up_honestly():
 
 
 def _strip(rec):
-    rec = {k: v for k, v in rec.items() if k not in TIMING}
+    rec = {k: v for k, v in rec.items() if k not in (*TIMING, "recorded")}  # only the recorded run has "recorded"
     rec["record"] = {k: v for k, v in rec["record"].items() if k not in TIMING}
     return json.dumps(rec, sort_keys=True)
 
@@ -103,6 +103,7 @@ def test_episode_succeeds_and_is_deterministic(episode):
     assert 1.0 <= a["path_ratio"] <= 2.0
     assert (out / "ep.png").stat().st_size > 10_000
     assert list((out / "ep_maps").glob("decision_*.png"))
-    assert (out / "rec" / "odometry.csv").exists() and list((out / "rec" / "images").glob("*.png"))
+    assert (out / "rec" / "E1" / "S1" / "odometry.csv").exists() and list((out / "rec" / "E1" / "S1" / "images").glob("*.png"))
     b = run_episode(ONE_SIGN)
-    assert _strip(a) == _strip(b)
+    assert [r["scenario"] for r in a["recorded"]] == ["E1/S1"] and "recorded" not in b
+    assert _strip(a) == _strip(b)  # recording changes nothing the robot does

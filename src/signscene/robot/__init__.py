@@ -2,8 +2,9 @@
 
 Sits above the pipeline (perception, fusion, sign reading, reasoning); nothing in the
 pipeline imports it. :mod:`.base` is the robot interface, :mod:`.active` the active
-SignScene state machine, :mod:`.navigate` the sign-following loop, :mod:`.frontier` the
-exploration candidates. The simulated robot is :class:`signscene.sim.robot.SimRobot`.
+SignScene state machine (its APPROACH in :mod:`.servo`, EXPLORE in :mod:`.explore`, its data
+in :mod:`.states`), :mod:`.navigate` the sign-following loop, :mod:`.backtrack` its returns
+to a junction, :mod:`.frontier` the exploration candidates. The simulated robot is :class:`signscene.sim.robot.SimRobot`.
 """
 
 from signscene.robot.active import ActiveConfig, ActiveSignScene, LegResult, Perception, State

@@ -1,10 +1,14 @@
 """Sign-following navigation: an active SignScene leg at each new sign until the destination.
 
 Each leg searches for a sign, reads it, explores, grounds the destination and drives to the
-subgoal; the next leg starts searching in the direction the robot was sent. The episode
-ends when ``at_destination`` says so (success), when a leg fails (the goal on no sign that
-could be found, grounding failed), or when the leg, time or step budget is spent (an
-honest give-up, with the reason).
+subgoal; the next leg starts searching in the direction the robot was sent. When a leg's
+search fails (no unread sign found within its advances, or a dead end), the robot backtracks
+(:mod:`.backtrack`): back along its own trail to the last junction's hub, then on along the
+next-best candidate there, and a new leg searches from it; each backtrack is logged in the
+record's ``backtracks``. The episode ends when ``at_destination`` says so (success), when a
+leg fails with nothing left to try (the goal on no sign that could be found, every branch
+of the last junction tried, grounding failed), or when the leg, backtrack, time or step
+budget is spent (an honest give-up, with the reason).
 """
 
 from __future__ import annotations
@@ -14,9 +18,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from signscene.reason.ground import Grounding
 from signscene.robot.active import ActiveConfig, ActiveSignScene, Perception, State
+from signscene.robot.backtrack import JunctionChoice, junction_choice, rank_alternatives, retrace, take_alternative
 from signscene.robot.base import Robot
+from signscene.robot.frontier import frontier_candidates
 from signscene.scene import SceneSign
 from signscene.signs.base import SignParser
 
@@ -28,12 +36,14 @@ class NavigateConfig:
     """Budgets of one episode.
 
     Attributes:
-        max_legs: Signs acted on at most.
+        max_legs: Legs run at most (a leg after a backtrack counts).
+        max_backtracks: Returns to a junction at most.
         max_time_s: Robot-clock budget.
         active: Parameters of each leg.
     """
 
     max_legs: int = 8
+    max_backtracks: int = 4
     max_time_s: float = 1200.0
     active: ActiveConfig = field(default_factory=ActiveConfig)
 
@@ -47,6 +57,7 @@ class EpisodeResult:
         reason: Why the episode ended.
         legs: Legs run.
         signs_read: Signs parsed.
+        backtracks: Returns to a junction to take another branch.
         time_s: Robot-clock duration.
         record: Transitions, decisions, signs read, timings.
     """
@@ -56,6 +67,7 @@ class EpisodeResult:
     legs: int
     signs_read: int
     time_s: float
+    backtracks: int
     record: dict[str, Any]
 
 
@@ -64,16 +76,36 @@ def navigate(robot: Robot, goal: str, perception: Perception, parser: SignParser
              on_decision: Callable[[Grounding, SceneSign], None] | None = None) -> EpisodeResult:
     """Follow signs to ``goal`` (see the module docstring)."""
     cfg = config or NavigateConfig()
-    record: dict[str, Any] = {"goal": goal}
+    record: dict[str, Any] = {"goal": goal, "backtracks": []}
     start = robot.time_s
     over_time = lambda: robot.time_s - start > cfg.max_time_s  # noqa: E731
-    agent = ActiveSignScene(robot, perception, parser, reasoner, cfg.active, record=record,
-                            done=lambda: at_destination() or over_time(), on_decision=on_decision)
-    heading = None
+    # Odometry positions passed (every 0.5 m, sampled between motions): the way back.
+    trail: list[np.ndarray] = []
+    decided_at = 0
+
+    def done() -> bool:
+        p = robot.pose().xy
+        if not trail or float(np.linalg.norm(p - trail[-1])) >= 0.5:
+            trail.append(p)
+        return at_destination() or over_time()
+
+    def decided(g: Grounding, sign: SceneSign) -> None:
+        nonlocal decided_at
+        decided_at = len(trail)
+        if on_decision is not None:
+            on_decision(g, sign)
+
+    agent = ActiveSignScene(robot, perception, parser, reasoner, cfg.active, record=record, done=done,
+                            on_decision=decided)
+    choice: JunctionChoice | None = None
+    heading = origin = None
     reason = f"leg budget ({cfg.max_legs}) spent"
     t0 = time.perf_counter()
     for _ in range(cfg.max_legs):
-        leg = agent.run_leg(goal, heading_hint=heading)
+        can_backtrack = choice is not None and len(record["backtracks"]) < cfg.max_backtracks
+        agent.fail_at_dead_end = can_backtrack
+        leg_start = robot.pose().xy
+        leg = agent.run_leg(goal, heading_hint=heading, origin_xy=origin)
         if at_destination():
             reason = "destination reached"
             break
@@ -81,12 +113,61 @@ def navigate(robot: Robot, goal: str, perception: Perception, parser: SignParser
             reason = f"time budget ({cfg.max_time_s:.0f} s) spent"
             break
         if leg.state is State.FAILED:
-            reason = f"gave up: {leg.reason}"
+            if leg.last_state is State.SEARCH and can_backtrack:
+                assert choice is not None
+                back = _backtrack(robot, agent, choice, trail, leg.reason, done, record)
+                if back is not None:
+                    heading, origin = back
+                    continue
+                reason = (f"gave up: {leg.reason}; every branch at leg {choice.leg}'s junction tried "
+                          f"({', '.join(choice.tried)})")
+            else:
+                reason = f"gave up: {leg.reason}"
+                if leg.last_state is State.SEARCH and choice is not None:
+                    reason += f" (backtrack budget ({cfg.max_backtracks}) spent)"
             break
+        g = leg.grounding
+        if g is not None and leg.origin_xy is not None and leg.scene is not None and leg.scene.signs:
+            # The scene's first sign is the one the leg read (see ActiveSignScene._scene).
+            choice = junction_choice(g, leg.scene.signs[0], leg.origin_xy, leg=agent.legs, crumb=decided_at,
+                                     came_from_xy=leg_start)
         # The next leg searches on the way the sign sent us, moving away from the subgoal.
         heading = leg.heading_rad if leg.heading_rad is not None else robot.pose().yaw
+        origin = None
     record["wall_s"] = round(time.perf_counter() - t0, 3)
     succeeded = at_destination()
     return EpisodeResult(succeeded=succeeded, reason=reason, legs=agent.legs,
                          signs_read=len(record.get("signs_read", [])), time_s=round(robot.time_s - start, 3),
-                         record=record)
+                         backtracks=len(record["backtracks"]), record=record)
+
+
+def _backtrack(robot: Robot, agent: ActiveSignScene, choice: JunctionChoice, trail: list[np.ndarray], why: str,
+               done: Callable[[], bool], record: dict[str, Any]) -> tuple[float, np.ndarray] | None:
+    """Back to ``choice``'s hub and on to its best untried candidate (old or seen from the hub now).
+
+    Returns:
+        The next leg's heading and origin, or None when no candidate is left (the robot
+        stays at the hub).
+    """
+    t = robot.time_s
+    choice.failed_try(trail[choice.crumb:])
+    back_m = retrace(robot, trail[choice.crumb:], choice.hub_xy, done=done)
+    polygon = agent.survey()
+    choice.crumb = len(trail)
+    fresh = frontier_candidates(polygon, robot.pose().xy) if len(polygon) >= 3 else []
+    ranked = rank_alternatives(choice, choice.alternatives + [(f"new {k + 1}", c) for k, c in enumerate(fresh)])
+    entry: dict[str, Any] = {"leg": agent.legs, "t": round(t, 3), "to_leg": choice.leg, "after": why,
+                             "retrace_m": round(back_m, 3), "tried": list(choice.tried),
+                             "ranked": [{"label": l, "position": np.round(p, 3).tolist(), "error_deg": e} for l, p, e in ranked]}
+    record["backtracks"].append(entry)
+    if not ranked:
+        entry["take"] = None
+        agent.log_transition(State.FAILED, State.BACKTRACK,
+                             f"back at leg {choice.leg}'s junction ({back_m:.1f} m): no untried branch ({why})")
+        return None
+    label, xy, err = ranked[0]
+    entry["take"], entry["position"] = label, np.round(xy, 3).tolist()
+    agent.log_transition(State.FAILED, State.BACKTRACK, f"back to leg {choice.leg}'s junction ({back_m:.1f} m), "
+                         f"taking {label} ({err:.0f} deg from the arrow) after: {why}")
+    heading = take_alternative(robot, choice, label, xy, polygon, done=done)
+    return heading, choice.hub_xy

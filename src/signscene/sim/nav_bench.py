@@ -50,6 +50,7 @@ def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
         "success_rate": round(len(ok) / n, 4) if n else None,
         "mean_path_ratio": round(float(np.mean(ratios)), 4) if ratios else None,
         "signs_read": int(sum(r["signs_read"] for r in records)),
+        "backtracks": int(sum(r.get("backtracks", 0) for r in records)),
         "vlm_calls": int(sum(r["vlm_calls"] for r in records)),
         "decision_ms": round(float(np.mean(dms)), 3) if dms else None,
         "perception_ms": round(float(np.mean(pms)), 3) if pms else None,

@@ -5,7 +5,8 @@
 :func:`signscene.robot.navigate.navigate` with the offline pipeline (or a VLM), sign boards
 from the OCR detector or the simulator's truth, structures and floor from the simulator's
 truth. It returns a JSON-ready record and can write the top-down trajectory plot, the
-sign-centric maps of each decision and the frames in the scenario layout.
+sign-centric maps of each decision and each decision as a scenario in the SiGNgapore layout
+(:mod:`signscene.sim.nav_record`), which ``signscene bench`` grades.
 """
 
 from __future__ import annotations
@@ -16,16 +17,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
 from signscene.errors import ConfigError
 from signscene.robot.active import Perception
 from signscene.robot.navigate import NavigateConfig, navigate
+from signscene.sim.nav_record import DecisionRecorder
 from signscene.sim.nav_world import build_nav_world
 from signscene.sim.robot import SimRobot, SimRobotConfig
 from signscene.sim.truth import SimTruthPathSegmenter, SimTruthSignDetector, SimTruthStructureDetector
-from signscene.types import Frame
 
 __all__ = ["EpisodeConfig", "run_episode", "episode_hops", "SIGN_DETECTORS"]
 
@@ -103,28 +103,6 @@ def _sign_detector(name: str, robot: SimRobot) -> Any:
     raise ConfigError(f"unknown sign detector {name!r}; choose one of {', '.join(SIGN_DETECTORS)}")
 
 
-class _Recorder:
-    """Writes the robot's frames (resized to one resolution) in the scenario layout."""
-
-    def __init__(self, root: Path, robot_cfg: SimRobotConfig) -> None:
-        from signscene.io import ScenarioWriter
-        from signscene.sim.record import default_intrinsics
-
-        self.k = default_intrinsics(robot_cfg.width, robot_cfg.height, robot_cfg.hfov_deg)
-        self.writer = ScenarioWriter(root, intrinsics=self.k)
-
-    def __call__(self, frame: Frame) -> None:
-        rgb, depth = frame.rgb, frame.depth
-        if frame.intrinsics != self.k:
-            rgb = cv2.resize(rgb, (self.k.width, self.k.height), interpolation=cv2.INTER_AREA)
-            depth = cv2.resize(depth, (self.k.width, self.k.height), interpolation=cv2.INTER_NEAREST)
-        self.writer.write_frame(Frame(index=frame.index, timestamp=frame.timestamp, rgb=rgb, intrinsics=self.k,
-                                      world_from_camera=frame.world_from_camera, depth=depth))
-
-    def close(self) -> None:
-        self.writer.close()
-
-
 def run_episode(cfg: EpisodeConfig, *, out_dir: str | Path | None = None, record_dir: str | Path | None = None,
                 name: str = "episode") -> dict[str, Any]:
     """Run one episode; returns its JSON-ready record (deterministic in ``cfg`` apart from timings).
@@ -133,7 +111,9 @@ def run_episode(cfg: EpisodeConfig, *, out_dir: str | Path | None = None, record
         cfg: The episode.
         out_dir: If given, writes ``<name>.png`` (trajectory plot) and ``<name>_maps/`` (the
             sign-centric map of each decision) there.
-        record_dir: If given, the frames, odometry and intrinsics in the scenario layout.
+        record_dir: If given, each junction decision as a scenario in the SiGNgapore layout,
+            ``record_dir/E1/S<k>/``, with a query and ground truth (see :mod:`signscene.sim.nav_record`);
+            the record's ``recorded`` lists them.
         name: File name stem of the outputs.
     """
     nav = build_nav_world(cfg.env, cfg.seed, hops=cfg.hops)
@@ -143,13 +123,15 @@ def run_episode(cfg: EpisodeConfig, *, out_dir: str | Path | None = None, record
                             structures=SimTruthStructureDetector(robot))
     parser, reasoner, vlm = _pipeline(cfg)
     maps: list[tuple[int, np.ndarray]] = []
-    recorder = _Recorder(Path(record_dir), cfg.robot) if record_dir is not None else None
+    recorder = DecisionRecorder(Path(record_dir), robot) if record_dir is not None else None
     if recorder is not None:
-        robot.on_frame = recorder
+        robot.on_frame = recorder.on_frame
     decision_poses: list[tuple[float, float]] = []
 
     def on_decision(g: Any, sign: Any) -> None:
         decision_poses.append((robot.pose().x, robot.pose().y))
+        if recorder is not None:
+            recorder.on_decision(decision=len(decision_poses), goal=goal)
         if g.topdown is not None:
             maps.append((len(maps) + 1, g.topdown.image))
 
@@ -167,6 +149,7 @@ def run_episode(cfg: EpisodeConfig, *, out_dir: str | Path | None = None, record
         "env": nav.env, "seed": cfg.seed, "hops": cfg.hops, "destination": nav.destination, "goal": goal,
         "signs_detector": cfg.signs, "pipeline": "vlm" if cfg.vlm else "offline",
         "succeeded": result.succeeded, "reason": result.reason, "legs": result.legs, "signs_read": result.signs_read,
+        "backtracks": result.backtracks,
         "time_s": result.time_s, "path_m": round(robot.path_length_m, 3), "shortest_m": round(shortest, 3),
         "path_ratio": round(robot.path_length_m / shortest, 4) if shortest > 0 else None,
         "bumps": robot.bumps, "final_junction": robot.junction, "vlm_calls": vlm.calls if vlm else 0,
@@ -176,6 +159,8 @@ def run_episode(cfg: EpisodeConfig, *, out_dir: str | Path | None = None, record
         "control_tick_ms": round(robot.control_tick_ms, 4), "wall_s": round(wall, 3),
         "record": {k: v for k, v in result.record.items() if k != "timing"},
     }
+    if recorder is not None:
+        rec["recorded"] = recorder.scenarios
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

@@ -1,0 +1,109 @@
+"""Data of the active SignScene state machine: its states, parameters, backends and leg results.
+
+Kept apart from :mod:`signscene.robot.active` so that the state handlers split over
+:mod:`.active`, :mod:`.servo` and :mod:`.explore` share them without import cycles.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from signscene.fuse import FusionConfig, SceneBuilder
+from signscene.reason.ground import Grounding
+from signscene.scene import SceneSign, SignScene
+from signscene.types import Frame
+
+__all__ = ["State", "ActiveConfig", "Perception", "LegResult", "LegState", "LIVE_FUSION"]
+
+LIVE_FUSION = FusionConfig(sign_min_observations=1)
+"""A live robot verifies a sign by approaching it, so one detection is enough to act on."""
+
+
+class State(enum.StrEnum):
+    """States of the active SignScene state machine (``BACKTRACK``: the navigation loop's, between legs)."""
+
+    SEARCH = "search"
+    APPROACH = "approach"
+    PARSE = "parse"
+    EXPLORE = "explore"
+    GROUND = "ground"
+    GO = "go"
+    BACKTRACK = "backtrack"
+    DONE = "done"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ActiveConfig:
+    """Parameters of the state machine.
+
+    Attributes:
+        scan_steps: Headings per turn-in-place scan.
+        advance_m: How far one search advance drives.
+        max_advances: Search advances per leg before giving up.
+        read_distance_m: Preferred horizontal distance to a board when reading it.
+        max_read_tilt_deg: Steepest camera tilt wanted for reading (farther back for high boards).
+        read_width: Width of reading frames (height is 3/4 of it).
+        servo_iterations: Approach-and-re-estimate rounds.
+        max_explore_visits: Frontier candidates visited at most.
+        threshold: Goal-to-location match threshold (0..100).
+        seen_radius_m: A detected sign this close to one already read is the same sign.
+        arrow_tolerance_deg: Exploration goes on while the chosen candidate is farther than
+            this from the matched arrow's direction.
+        max_replans: Routes planned around bumped obstacles per motion before it gives up.
+    """
+
+    scan_steps: int = 8
+    advance_m: float = 3.0
+    max_advances: int = 15
+    read_distance_m: float = 2.8
+    max_read_tilt_deg: float = 30.0
+    read_width: int = 640
+    servo_iterations: int = 3
+    max_explore_visits: int = 3
+    threshold: float = 90.0
+    seen_radius_m: float = 1.5
+    arrow_tolerance_deg: float = 25.0
+    max_replans: int = 4
+
+
+@dataclass(slots=True, kw_only=True)
+class Perception:
+    """The per-frame backends (any objects with the perception protocols' methods)."""
+
+    signs: Any
+    paths: Any
+    structures: Any | None = None
+
+
+@dataclass(slots=True, kw_only=True)
+class LegResult:
+    """How one leg ended (``last_state``: the state it ended from)."""
+
+    state: State
+    reason: str
+    last_state: State | None = None
+    grounding: Grounding | None = None
+    scene: SignScene | None = None
+    heading_rad: float | None = None
+    origin_xy: np.ndarray | None = None
+
+
+@dataclass(slots=True)
+class LegState:
+    """The working state of one leg: its local map and what the states found so far."""
+
+    builder: SceneBuilder
+    target: SceneSign | None = None
+    read_frames: list[Frame] = field(default_factory=list)
+    parsed: SceneSign | None = None
+    advances: int = 0
+    grounding: Grounding | None = None
+    scene: SignScene | None = None
+    origin: np.ndarray | None = None
+    hub: np.ndarray | None = None
+
