@@ -71,6 +71,8 @@ def test_baselines_and_compare(dataset: Path, tmp_path: Path, capsys: pytest.Cap
     run_benchmark(dataset, tmp_path / "full", BenchConfig(**FAST))
     ego = run_benchmark(dataset, tmp_path / "ego", BenchConfig(method="egocentric", **FAST))
     assert ego["config"]["method"] == "egocentric"
+    # From its one frame it still reads signs (a sign seen once is all it has).
+    assert ego["parsing"]["correct"] > 0
     rn = run_benchmark(dataset, tmp_path / "rn", BenchConfig(method="reasonnav", **FAST))
     assert rn["config"]["paths"] == "geometric" and rn["config"]["parser"] == "reasonnav"
     cmp_ = compare_runs([tmp_path / "full", tmp_path / "ego", tmp_path / "rn"])

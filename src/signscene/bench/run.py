@@ -133,6 +133,9 @@ def build_for_method(scenario: Scenario, config: BenchConfig) -> SignScene:
     if config.method in ("signscene", "no-temporal"):
         return build_scene(scenario, build, parse_signs=parse)
     full = build_scene(scenario, build)
+    # The baselines decide from few frames (egocentric: one), where every sign may have been
+    # seen once; the temporal filter on observations is part of what they lack.
+    few = replace(build, stride=1, fusion=replace(build.fusion, sign_min_observations=1))
     if config.method == "reasonnav":
         # Decide right after the sign is first read well: frames up to then, nothing later.
         first = _first_read_frame(full)
@@ -140,13 +143,13 @@ def build_for_method(scenario: Scenario, config: BenchConfig) -> SignScene:
             return parse(full, scenario)
         upto = scenario.position_of(first)
         partial = _SubScenario(scenario, list(range(0, upto + 1, config.stride)))
-        return build_scene(partial, replace(build, stride=1), parse_signs=parse)  # type: ignore[arg-type]
+        return build_scene(partial, few, parse_signs=parse)  # type: ignore[arg-type]
     # egocentric: the single frame that shows a sign best.
     best = max(((v.rank_score, v.frame_index) for s in full.signs for v in s.views), default=None)
     if best is None:
         return parse(full, scenario)
     partial = _SubScenario(scenario, [scenario.position_of(best[1])])
-    return build_scene(partial, replace(build, stride=1), parse_signs=parse)  # type: ignore[arg-type]
+    return build_scene(partial, few, parse_signs=parse)  # type: ignore[arg-type]
 
 
 class _SubScenario:
