@@ -18,6 +18,7 @@ Example:
 
 from __future__ import annotations
 
+import abc
 import logging
 import os
 from collections.abc import Mapping, Sequence
@@ -103,7 +104,7 @@ def nms(boxes: np.ndarray, scores: np.ndarray, iou_threshold: float) -> np.ndarr
     return np.asarray(keep, dtype=np.int64)
 
 
-class _ZeroShotDetector:
+class _ZeroShotDetector(abc.ABC):
     """Shared loading, batching, thresholds, NMS and conversion to Detections.
 
     Subclasses say which model they load (``SPEC``, ``FAMILY``), which labels they prompt
@@ -174,12 +175,13 @@ class _ZeroShotDetector:
         model = load_pretrained(AutoModelForZeroShotObjectDetection, self.folder, what=self.SPEC.description)
         return processor, model
 
+    @abc.abstractmethod
     def _inputs(self, images: list[np.ndarray]) -> Any:
-        raise NotImplementedError
+        """The model family's processor inputs for a batch of RGB images."""
 
+    @abc.abstractmethod
     def _read(self, outputs: Any, inputs: Any, sizes: list[tuple[int, int]]) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per image: (Q, 4) xyxy boxes in original pixels and (Q, len(LABELS)) scores in [0, 1]."""
-        raise NotImplementedError
 
     def detect_batch(self, frames: Sequence[Frame]) -> list[list[Detection]]:
         """Detections of each frame, ``batch_size`` frames per forward pass.
