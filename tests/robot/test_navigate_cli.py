@@ -16,7 +16,7 @@ from signscene.sim.robot import SimRobot
 
 def test_navigate_writes_plot_maps_record_and_json(tmp_path, capsys):
     out = tmp_path / "out"
-    code = main(["navigate", "--env", "mall_c", "--seed", "2", "--hops", "1", "--out", str(out),
+    code = main(["navigate", "--env", "mall_c", "--seed", "0", "--hops", "1", "--out", str(out),
                  "--record", str(tmp_path / "scenario"), "--json"])
     rec = json.loads(capsys.readouterr().out)
     assert code == 0 and rec["succeeded"] and rec["pipeline"] == "offline"

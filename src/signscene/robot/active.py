@@ -11,15 +11,17 @@ One :class:`ActiveSignScene` leg runs a small state machine, one method per stat
     PARSE    read the sign from the aligned views; goal not on it: back to SEARCH
     EXPLORE  turn in place, then again at the junction's hub (the widest open point near
              the sign); visit frontier candidates (convex protrusions of the ground region),
-             the one nearest the matched arrow first, until the goal grounds without a tie
-             and within ``arrow_tolerance_deg`` of the arrow
-    GROUND   match, render the sign-centric map, reason, lift to a 3D subgoal
+             the one nearest the matched arrow first, until the goal grounds (geometric
+             probe) without a tie, within ``arrow_tolerance_deg`` of the arrow and clear
+             of the runner-up
+    GROUND   match, render the sign-centric map, reason (one VLM call), lift to a 3D subgoal
     GO       drive to the subgoal
     DONE / FAILED
 
-Every transition is logged with its reason in the episode record. Perception runs at low
-resolution while searching (a few frames per scan, not every control tick); sign reading
-uses full-resolution frames taken at the aligned viewpoint. APPROACH lives in :mod:`.servo`,
+Every transition is logged with its reason in the episode record. Perception runs on the
+frames the states ask for (one per scan stop, ``search_width`` wide), not on every
+control tick; sign reading uses frames taken at the aligned viewpoint. A sign lost from
+its viewpoint is approached again once (the way may have been blocked), then given up. APPROACH lives in :mod:`.servo`,
 EXPLORE in :mod:`.explore`, the shared data in :mod:`.states`.
 """
 
@@ -34,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from signscene.fuse import SceneBuilder
+from signscene.reason.geometric import GeometricReasoner
 from signscene.reason.ground import Grounding, ground
 from signscene.reason.match import best_match
 from signscene.robot.base import AimableCamera, Motion, Robot, drive_to, turn_to, wrap_angle
@@ -73,6 +76,8 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
         self.perception = perception
         self.parser = parser
         self.reasoner = reasoner
+        self.probe = reasoner if isinstance(reasoner, GeometricReasoner) else GeometricReasoner()
+        """Judges during EXPLORE whether the map is complete enough; the reasoner then decides once."""
         self.config = config or ActiveConfig()
         self.record = record if record is not None else {}
         self.record.setdefault("transitions", [])
@@ -81,6 +86,8 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
         self.done = done or (lambda: False)
         self.on_decision = on_decision
         self.read_positions: list[np.ndarray] = []
+        self.lost_positions: list[np.ndarray] = []
+        """Where approached signs were lost from the viewpoint; one lost ``max_sign_losses`` times is given up."""
         self.blocked: list[tuple[np.ndarray, float]] = []
         """Obstacles met by bumping in this leg (centre, radius), odometry frame."""
         self.fail_at_dead_end = False
@@ -161,13 +168,21 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
         self.record["timing"].setdefault("perception_ms", []).append(round(1000 * (time.perf_counter() - t0), 2))
         return det
 
+    def _observe(self) -> Frame:
+        """A search frame (``search_width`` wide)."""
+        w = self.config.search_width
+        return self.robot.observe(width=w, height=w * 3 // 4)
+
     def _new_sign(self, scene: SignScene) -> SceneSign | None:
-        """The nearest fused sign facing the robot, not behind it, that has not been read yet."""
+        """The nearest fused sign facing the robot, not behind it, not read yet and not given up."""
         here = self.robot.pose().xy
         best, best_d = None, math.inf
         for s in scene.signs:
             p = s.position[:2]
             if any(np.linalg.norm(p - q) < self.config.seen_radius_m for q in self.read_positions):
+                continue
+            losses = sum(1 for q in self.lost_positions if np.linalg.norm(p - q) < self.config.seen_radius_m)
+            if losses >= self.config.max_sign_losses:
                 continue
             to_robot = here - p
             if float(to_robot @ s.normal[:2]) <= 0.0:
@@ -188,7 +203,7 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
         yaw0 = self.robot.pose().yaw
         for k in range(steps):
             turn_to(self.robot, yaw0 + 2 * math.pi * k / steps)
-            found |= bool(self._perceive(self.robot.observe(), signs=signs))
+            found |= bool(self._perceive(self._observe(), signs=signs))
         turn_to(self.robot, yaw0)
         return found
 
@@ -221,7 +236,7 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
         leg = self._leg
         assert leg is not None
         self._aim(0.0, 0.0)
-        self._perceive(self.robot.observe())
+        self._perceive(self._observe())
         target = self._new_sign(leg.builder.build())
         if target is None:
             self._scan(self.config.scan_steps)
@@ -234,7 +249,7 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
         leg.advances += 1
         assert self.heading_hint is not None
         turn_to(self.robot, self.heading_hint)
-        self._perceive(self.robot.observe())
+        self._perceive(self._observe())
         yaw, reach, target = self._open_heading(self.heading_hint, step_m=self.config.advance_m)
         if reach < 1.0 or target is None:
             if self.fail_at_dead_end:
@@ -288,9 +303,10 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
                            parses=leg.parsed.parses, crops=leg.parsed.crops, text=leg.parsed.text)
         return SignScene(signs=(parsed, *others), structures=built.structures, paths=built.paths, provenance=built.provenance)
 
-    def _try_ground(self) -> Grounding:
+    def _try_ground(self, reasoner: Any = None) -> Grounding:
+        """Ground the goal in the current scene with ``reasoner`` (default: the agent's)."""
         t0 = time.perf_counter()
-        g = ground(self._scene(), self.goal, self.reasoner, threshold=self.config.threshold)
+        g = ground(self._scene(), self.goal, reasoner or self.reasoner, threshold=self.config.threshold)
         self.record["timing"]["decision_ms"].append(round(1000 * (time.perf_counter() - t0), 2))
         return g
     def ground(self) -> tuple[State, str]:

@@ -1,7 +1,11 @@
 """The EXPLORE state of the active SignScene: scan the junction, visit frontier candidates.
 
-A mixin of :class:`signscene.robot.active.ActiveSignScene`. :func:`wanted_yaw` (the world
-direction a matched arrow points along) is also what backtracking ranks alternatives by.
+A mixin of :class:`signscene.robot.active.ActiveSignScene`. Whether the map is complete
+enough is judged by grounding it with the geometric reasoner (cheap, offline) after each
+visit: a subgoal with no tie, within ``arrow_tolerance_deg`` of the matched arrow and
+``ambiguity_deg`` clear of the runner-up. A VLM reasoner is then asked once, in GROUND.
+:func:`wanted_yaw` (the world direction a matched arrow points along) is also what
+backtracking ranks alternatives by.
 """
 
 from __future__ import annotations
@@ -51,11 +55,14 @@ class ExploreMixin:
         origin = self.robot.pose().xy
         leg.hub = origin
         visited: list[np.ndarray] = []
+        # The geometric probe judges the map (a VLM would be asked at every visit); GROUND then
+        # asks the agent's reasoner once, unless the probe is that reasoner.
+        final = self.probe is self.reasoner
         for visit in range(self.config.max_explore_visits + 1):
-            g = self._try_ground()
+            g = self._try_ground(self.probe)
             want = self._wanted_yaw(g)
             if self._grounded_well(g, want):
-                leg.grounding = g
+                leg.grounding = g if final else None
                 return State.GROUND, f"map complete enough after {visit} frontier visit(s)"
             poly = ground_polygon(leg.builder.build().paths)
             cands = [c for c in frontier_candidates(poly, origin) if all(np.linalg.norm(c - v) > 2.0 for v in visited)] if len(poly) >= 3 else []
@@ -70,7 +77,7 @@ class ExploreMixin:
             if self.done():
                 return State.DONE, "destination reached while exploring"
             self._scan(max(4, self.config.scan_steps // 2), signs=False)
-        leg.grounding = g
+        leg.grounding = g if final else None
         return State.GROUND, f"exploration ended with {len(visited)} frontier visit(s)"
 
     def _wanted_yaw(self: ActiveSignScene, g: Grounding) -> float | None:
@@ -80,10 +87,14 @@ class ExploreMixin:
         return wanted_yaw(leg.parsed, g)
 
     def _grounded_well(self: ActiveSignScene, g: Grounding, want: float | None) -> bool:
-        """A subgoal without a tie, and for an arrow within ``arrow_tolerance_deg`` of it."""
+        """A subgoal without a tie; for an arrow, within ``arrow_tolerance_deg`` of it and
+        ``ambiguity_deg`` clear of the runner-up (a reasoner that scores its options)."""
         if g.subgoal is None or (g.decision is not None and g.decision.tie):
             return False
         if want is None or g.heading_rad is None:
             return True
-        return abs(math.degrees(wrap_angle(g.heading_rad - want))) <= self.config.arrow_tolerance_deg
+        if abs(math.degrees(wrap_angle(g.heading_rad - want))) > self.config.arrow_tolerance_deg:
+            return False
+        errors = sorted(g.decision.scores.values()) if g.decision is not None else []
+        return len(errors) < 2 or errors[1] - errors[0] >= self.config.ambiguity_deg
 

@@ -68,7 +68,7 @@ class ServoMixin:
                 break  # an earlier round's view is still good for reading
             if not near:
                 self._aim(0.0, 0.0)
-                self.read_positions.append(sign.position[:2])
+                self.lost_positions.append(sign.position[:2])
                 return State.SEARCH, f"sign lost from the viewpoint (round {it + 1}{', bumped' if m.bumped else ''})"
             sign = min(near, key=lambda s: float(np.linalg.norm(s.position - sign.position)))
             leg.read_frames.append(frame)

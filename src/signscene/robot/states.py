@@ -19,8 +19,9 @@ from signscene.types import Frame
 
 __all__ = ["State", "ActiveConfig", "Perception", "LegResult", "LegState", "LIVE_FUSION"]
 
-LIVE_FUSION = FusionConfig(sign_min_observations=1)
-"""A live robot verifies a sign by approaching it, so one detection is enough to act on."""
+LIVE_FUSION = FusionConfig(sign_min_observations=1, path_stride=2)
+"""A live robot verifies a sign by approaching it, so one detection is enough to act on; the
+floor is fused from every second depth pixel of its 640-pixel frames (a 10 cm voxel map needs no more)."""
 
 
 class State(enum.StrEnum):
@@ -47,13 +48,21 @@ class ActiveConfig:
         max_advances: Search advances per leg before giving up.
         read_distance_m: Preferred horizontal distance to a board when reading it.
         max_read_tilt_deg: Steepest camera tilt wanted for reading (farther back for high boards).
+        search_width: Width of the frames perceived while searching and exploring (height is
+            3/4 of it). A text-based sign detector needs about 8 pixels of text height, which
+            a 320-pixel frame gives only within 3 m of a board.
         read_width: Width of reading frames (height is 3/4 of it).
         servo_iterations: Approach-and-re-estimate rounds.
         max_explore_visits: Frontier candidates visited at most.
         threshold: Goal-to-location match threshold (0..100).
         seen_radius_m: A detected sign this close to one already read is the same sign.
+        max_sign_losses: A sign lost from the viewpoint this many times is not approached
+            again (a false detection, or a board hidden from every place the robot reached;
+            once may be an obstacle in the way, which the next approach plans around).
         arrow_tolerance_deg: Exploration goes on while the chosen candidate is farther than
             this from the matched arrow's direction.
+        ambiguity_deg: ... and while the runner-up candidate's bearing error is within this
+            of the chosen one's (the map cannot yet tell two branches apart).
         max_replans: Routes planned around bumped obstacles per motion before it gives up.
     """
 
@@ -62,12 +71,15 @@ class ActiveConfig:
     max_advances: int = 15
     read_distance_m: float = 2.8
     max_read_tilt_deg: float = 30.0
+    search_width: int = 640
     read_width: int = 640
     servo_iterations: int = 3
     max_explore_visits: int = 3
     threshold: float = 90.0
     seen_radius_m: float = 1.5
+    max_sign_losses: int = 2
     arrow_tolerance_deg: float = 25.0
+    ambiguity_deg: float = 10.0
     max_replans: int = 4
 
 

@@ -5,7 +5,7 @@ to a robot that renders as it goes. These read the instance ids of the render be
 the robot's frames instead: sign boards (a stand-in for a learned sign detector: masks only,
 no text, so reading a sign is still the parser's job from pixels), structures with their
 classes, and the walkable floor. A board is detected only when its face is seen within
-``max_view_angle_deg`` of head-on and covers at least ``min_pixels`` pixels (a detector's
+``max_view_angle_deg`` of head-on and covers at least ``min_fraction`` of the image (a detector's
 range).
 """
 
@@ -43,13 +43,15 @@ class SimTruthSignDetector(_Truth):
     Args:
         robot: The simulated robot whose frames are detected.
         max_view_angle_deg: Most oblique view of a face that counts.
-        min_pixels: Least visible board area, pixels.
+        min_fraction: Least visible board area, as a fraction of the image (0.0008: 60
+            pixels of a 320x240 frame, 245 of a 640x480 one), so that what is detected does
+            not depend on the frame size.
     """
 
-    def __init__(self, robot: SimRobot, *, max_view_angle_deg: float = 75.0, min_pixels: int = 60) -> None:
+    def __init__(self, robot: SimRobot, *, max_view_angle_deg: float = 75.0, min_fraction: float = 0.0008) -> None:
         super().__init__(robot)
         self.min_cos = float(np.cos(np.radians(max_view_angle_deg)))
-        self.min_pixels = int(min_pixels)
+        self.min_fraction = float(min_fraction)
 
     def detect_signs(self, frame: Frame) -> list[Detection]:
         """One detection per sufficiently visible board face, score 1, no text."""
@@ -66,7 +68,7 @@ class SimTruthSignDetector(_Truth):
             if to_eye @ sign.face_normal < self.min_cos * np.linalg.norm(to_eye):
                 continue
             mask = res.instance_ids == iid
-            if int(mask.sum()) < self.min_pixels:
+            if int(mask.sum()) < self.min_fraction * mask.size:
                 continue
             box = box_from_mask(mask)
             assert box is not None
