@@ -387,7 +387,7 @@ def _cmd_navigate_bench(args: argparse.Namespace) -> int:
 
     with tqdm(total=args.episodes, desc="navigate", unit="episode", disable=args.quiet or None, file=sys.stderr) as bar:
         summary = run_navigate_bench(args.episodes, args.seed, args.out, base=_episode_base(args), env=args.env,
-                                     on_episode=lambda rec: bar.update(1))
+                                     jobs=args.jobs, on_episode=lambda rec: bar.update(1))
     print(json.dumps(summary, indent=2, sort_keys=True))
     return 0
 
@@ -619,6 +619,8 @@ def build_parser() -> argparse.ArgumentParser:
     navb.add_argument("--env", default=None, help="one environment type for every episode (default: all in turn)")
     navb.add_argument("--out", default="navigate-bench-out", help="output folder")
     navb.add_argument("--signs", choices=("sim-truth", "ocr"), default="sim-truth", help="sign board detector")
+    navb.add_argument("--jobs", type=int, default=1,
+                      help="parallel processes (each episode's perception runs on one core); results do not depend on it")
     add_vlm_arguments(navb)
     navb.set_defaults(func=_cmd_navigate_bench)
     return parser

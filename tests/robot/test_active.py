@@ -20,7 +20,8 @@ from signscene.sim.truth import SimTruthPathSegmenter, SimTruthSignDetector, Sim
 from signscene.understand import make_parser
 
 ONE_SIGN = EpisodeConfig(env="hospital_a", seed=1, hops=1)
-TIMING = ("decision_ms", "perception_ms", "perception_ms_p90", "control_tick_ms", "wall_s")
+TIMING = ("decision_ms", "perception_ms", "perception_ms_p90", "control_tick_ms", "wall_s", "loop_s", "simulator_s",
+          "realtime_factor")
 
 
 def _agent(nav, **config):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -33,12 +34,23 @@ def episode_config(base: EpisodeConfig, seed: int, episode: int, env: str | None
 
 
 def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
-    """``summary.json``: success rate, path ratio over successful episodes, signs read, VLM calls, timings."""
+    """``summary.json``: success rate, path ratio over successful episodes, signs read, VLM calls, timings.
+
+    Timings: ``perception_ms`` (mean per perceived frame, averaged over episodes) and
+    ``perception_ms_p90_worst`` (the worst episode's 90th percentile); ``decision_ms`` (a
+    sign read or a grounding, during which the robot stands); ``realtime_factor``, the
+    robot's own computing (perception, fusion, planning, decisions; not the simulator, not
+    VLM calls) per second of robot time: below 1 the loop keeps up on the core it ran on;
+    ``perceived_hz``, frames perceived per second of robot time.
+    """
     ok = [r for r in records if r["succeeded"]]
     ratios = [r["path_ratio"] for r in ok if r.get("path_ratio") is not None]
     dms = [r["decision_ms"] for r in records if r.get("decision_ms") is not None]
     pms = [r["perception_ms"] for r in records if r.get("perception_ms") is not None]
     ticks = [r["control_tick_ms"] for r in records if r.get("control_tick_ms") is not None]
+    loop_s = sum(r.get("loop_s", 0.0) for r in records)
+    robot_s = sum(r["time_s"] for r in records)
+    frames = sum(r.get("perception_frames", 0) for r in records)
     failures: dict[str, int] = {}
     for r in records:
         if not r["succeeded"]:
@@ -54,30 +66,51 @@ def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
         "vlm_calls": int(sum(r["vlm_calls"] for r in records)),
         "decision_ms": round(float(np.mean(dms)), 3) if dms else None,
         "perception_ms": round(float(np.mean(pms)), 3) if pms else None,
+        "perception_ms_p90_worst": max((r["perception_ms_p90"] for r in records if r.get("perception_ms_p90") is not None), default=None),
         "control_tick_ms": round(float(np.mean(ticks)), 4) if ticks else None,
+        "realtime_factor": round(loop_s / robot_s, 4) if robot_s > 0 else None,
+        "perceived_hz": round(frames / robot_s, 3) if robot_s > 0 else None,
         "failures": dict(sorted(failures.items())),
     }
 
 
+def _run_one(item: tuple[EpisodeConfig, int, Path]) -> dict[str, Any]:
+    cfg, i, out = item
+    rec = run_episode(cfg, out_dir=out / "episodes", name=f"ep{i:03d}")
+    rec["episode"] = i
+    return rec
+
+
 def run_navigate_bench(episodes: int, seed: int, out_dir: str | Path, *, base: EpisodeConfig | None = None,
-                       env: str | None = None, on_episode: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
-    """Run ``episodes`` episodes; writes ``episodes.jsonl``, ``summary.json``, plots and maps under ``out_dir``."""
+                       env: str | None = None, jobs: int = 1,
+                       on_episode: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
+    """Run ``episodes`` episodes; writes ``episodes.jsonl``, ``summary.json``, plots and maps under ``out_dir``.
+
+    ``jobs`` processes run episodes side by side; the records (in episode order) do not
+    depend on it, apart from the timings.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     base = base or EpisodeConfig()
     path = out / "episodes.jsonl"
     path.unlink(missing_ok=True)
+    work = [(episode_config(base, seed, i, env), i, out) for i in range(episodes)]
     records = []
     with path.open("a", encoding="utf-8") as sink:
-        for i in range(episodes):
-            cfg = episode_config(base, seed, i, env)
-            rec = run_episode(cfg, out_dir=out / "episodes", name=f"ep{i:03d}")
-            rec["episode"] = i
+        def take(rec: dict[str, Any]) -> None:
             sink.write(json.dumps(rec, sort_keys=True) + "\n")
             sink.flush()
             records.append(rec)
             if on_episode is not None:
                 on_episode(rec)
+
+        if jobs > 1 and len(work) > 1:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                for rec in pool.map(_run_one, work):
+                    take(rec)
+        else:
+            for item in work:
+                take(_run_one(item))
     summary = {"seed": seed, "pipeline": "vlm" if base.vlm else "offline", "signs_detector": base.signs, **summarize(records)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     return summary

@@ -70,10 +70,15 @@ class _Counting:
     def __init__(self, vlm: Any) -> None:
         self._vlm = vlm
         self.calls = 0
+        self.seconds = 0.0
 
     def generate(self, request: Any) -> Any:
         self.calls += 1
-        return self._vlm.generate(request)
+        t0 = time.perf_counter()
+        try:
+            return self._vlm.generate(request)
+        finally:
+            self.seconds += time.perf_counter() - t0
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._vlm, name)
@@ -99,7 +104,8 @@ def _sign_detector(name: str, robot: SimRobot) -> Any:
     if name == "ocr":
         from signscene.perception import create
 
-        return create("signs", "ocr")
+        # One core, as the loop's timings claim; the text is read later, by the parser.
+        return create("signs", "ocr", num_threads=1)
     raise ConfigError(f"unknown sign detector {name!r}; choose one of {', '.join(SIGN_DETECTORS)}")
 
 
@@ -143,6 +149,8 @@ def run_episode(cfg: EpisodeConfig, *, out_dir: str | Path | None = None, record
         if recorder is not None:
             recorder.close()
     wall = time.perf_counter() - t0
+    # The robot's own computing: everything but simulating the world and waiting for the VLM.
+    loop_s = wall - robot.simulator_s - (vlm.seconds if vlm else 0.0)
     shortest = nav.shortest_path_m(clearance_m=cfg.robot.radius_m)
     timing = result.record.get("timing", {})
     rec: dict[str, Any] = {
@@ -157,6 +165,9 @@ def run_episode(cfg: EpisodeConfig, *, out_dir: str | Path | None = None, record
         "perception_ms_p90": round(float(np.percentile(timing["perception_ms"], 90)), 3) if timing.get("perception_ms") else None,
         "decisions": len(timing.get("decision_ms", [])),
         "control_tick_ms": round(robot.control_tick_ms, 4), "wall_s": round(wall, 3),
+        "loop_s": round(loop_s, 3), "simulator_s": round(robot.simulator_s, 3),
+        "realtime_factor": round(loop_s / result.time_s, 4) if result.time_s > 0 else None,
+        "perception_frames": timing.get("perception_frames", 0),
         "record": {k: v for k, v in result.record.items() if k != "timing"},
     }
     if recorder is not None:

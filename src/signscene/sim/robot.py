@@ -128,6 +128,7 @@ class SimRobot:
         """Called with every observed frame (e.g. to record it)."""
         self._tick_s = 0.0
         self._ticks = 0
+        self._render_s = 0.0
         g = nav.to_global(0, np.array(nav.start_xy))[0]
         yaw0 = nav.start_yaw + self._junction_yaw(0)
         self.s = _State(junction=0, x=nav.start_xy[0], y=nav.start_xy[1], yaw=nav.start_yaw,
@@ -159,6 +160,11 @@ class SimRobot:
     def control_tick_ms(self) -> float:
         """Mean wall time of one :meth:`drive` call (a control tick with its simulation step)."""
         return 1000.0 * self._tick_s / max(self._ticks, 1)
+
+    @property
+    def simulator_s(self) -> float:
+        """Wall time spent simulating the world: motion steps and rendering (not the robot's own computing)."""
+        return self._tick_s + self._render_s
 
     @property
     def bumps(self) -> int:
@@ -294,7 +300,9 @@ class SimRobot:
         cfg = self.config
         k = default_intrinsics(width or cfg.width, height or cfg.height, cfg.hfov_deg)
         local = camera_pose(self.s.x, self.s.y, self.s.yaw, cfg.camera_height_m, self.s.pan, self.s.tilt)
+        t0 = time.perf_counter()
         res = self._renderer(self.s.junction).render(k, local)
+        self._render_s += time.perf_counter() - t0
         o = self.pose()
         est = camera_pose(o.x, o.y, o.yaw, cfg.camera_height_m, self.s.pan, self.s.tilt)
         index = self.s.frames
