@@ -17,7 +17,7 @@ import re
 import socket
 import threading
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
@@ -62,9 +62,14 @@ class Reply:
 
 
 class FakeServer:
-    """A scripted HTTP server on 127.0.0.1 (port chosen by the OS)."""
+    """A scripted HTTP server on 127.0.0.1 (port chosen by the OS).
 
-    def __init__(self) -> None:
+    Replies come from the script in order; once it is empty, from ``responder`` (a function
+    of the request) when one is given.
+    """
+
+    def __init__(self, responder: Callable[[Recorded], Reply] | None = None) -> None:
+        self.responder = responder
         self.requests: list[Recorded] = []
         self.script: deque[Reply] = deque()
         self.stopping = threading.Event()
@@ -78,8 +83,14 @@ class FakeServer:
                 length = int(self.headers.get("content-length", "0"))
                 body = self.rfile.read(length)
                 with server._lock:
-                    server.requests.append(Recorded("POST", self.path, {k.lower(): v for k, v in self.headers.items()}, body))
-                    reply = server.script.popleft() if server.script else Reply.json({"error": "script exhausted"}, 599)
+                    req = Recorded("POST", self.path, {k.lower(): v for k, v in self.headers.items()}, body)
+                    server.requests.append(req)
+                    if server.script:
+                        reply = server.script.popleft()
+                    elif server.responder is not None:
+                        reply = server.responder(req)
+                    else:
+                        reply = Reply.json({"error": "script exhausted"}, 599)
                 if reply.hang_s:
                     server.stopping.wait(reply.hang_s)
                 try:
