@@ -98,3 +98,70 @@ def test_wrong_first_choice_is_undone_by_backtracking():
     taken = rec["backtracks"][-1]
     assert taken["take"] is not None and route.distance(Point(taken["position"])) < width / 2 + 1.5
     assert [t["to"] for t in rec["transitions"]].count("backtrack") == result.backtracks
+
+
+class _ScriptedAgent:
+    """Stands in for ActiveSignScene in :func:`navigate`: legs end as scripted."""
+
+    script: list = []
+
+    def __init__(self, robot, *args, **kwargs) -> None:
+        self.robot = robot
+        self.legs = 0
+        self.fail_at_dead_end = False
+        self.flags: list[bool] = []
+
+    def run_leg(self, goal, *, heading_hint=None, origin_xy=None):
+        from signscene.robot.states import LegResult, State
+
+        self.legs += 1
+        self.flags.append(self.fail_at_dead_end)
+        state, last = self.script[self.legs - 1]
+        self.robot.at = self.legs if state == "arrive" else None
+        if state == "arrive":
+            return LegResult(state=State.DONE, reason="destination reached", last_state=State.SEARCH)
+        if state == "fail":
+            return LegResult(state=State.FAILED, reason="no unread sign found", last_state=State(last))
+        return LegResult(state=State.DONE, reason="subgoal reached", last_state=State.GO, grounding=object(),
+                         scene=type("S", (), {"signs": [object()]})(), heading_rad=0.0, origin_xy=np.zeros(2))
+
+
+class _StillRobot:
+    time_s = 0.0
+    at = None
+
+    def pose(self):
+        from signscene.robot.base import Pose2D
+
+        return Pose2D(x=0.0, y=0.0, yaw=0.0)
+
+
+def test_an_exhausted_junction_sends_the_robot_one_junction_further_back(monkeypatch):
+    import importlib
+
+    nav_mod = importlib.import_module("signscene.robot.navigate")  # the package exports a function of that name
+    calls: list[int] = []
+    monkeypatch.setattr(nav_mod, "ActiveSignScene", _ScriptedAgent)
+    monkeypatch.setattr(nav_mod, "junction_choice", lambda g, sign, hub, *, leg, crumb, came_from_xy: _choice(leg=leg))
+
+    def backtrack(robot, agent, choice, trail, why, done, record):
+        calls.append(choice.leg)
+        record["backtracks"].append({"to_leg": choice.leg})
+        return None if choice.leg == 2 else (1.0, np.zeros(2))  # leg 2's junction has no branch left
+
+    monkeypatch.setattr(nav_mod, "_backtrack", backtrack)
+    # Leg 1 decides, leg 2 decides, leg 3's search fails: back to leg 2's junction (nothing
+    # left), then to leg 1's, from where leg 4 arrives.
+    _ScriptedAgent.script = [("decide", None), ("decide", None), ("fail", "search"), ("arrive", None)]
+    robot = _StillRobot()
+    result = nav_mod.navigate(robot, "X", None, None, None, at_destination=lambda: robot.at is not None)
+    assert result.succeeded and calls == [2, 1] and result.backtracks == 2
+
+    # With every junction exhausted the episode gives up, naming them.
+    calls.clear()
+    monkeypatch.setattr(nav_mod, "_backtrack", lambda robot, agent, choice, trail, why, done, record: (
+        calls.append(choice.leg), record["backtracks"].append({}))[-1])
+    _ScriptedAgent.script = [("decide", None), ("decide", None), ("fail", "search")]
+    result = nav_mod.navigate(robot, "X", None, None, None, at_destination=lambda: False)
+    assert not result.succeeded and calls == [2, 1]
+    assert "every branch tried at leg 2's junction (A); leg 1's junction (A)" in result.reason

@@ -4,11 +4,12 @@ Each leg searches for a sign, reads it, explores, grounds the destination and dr
 subgoal; the next leg starts searching in the direction the robot was sent. When a leg's
 search fails (no unread sign found within its advances, or a dead end), the robot backtracks
 (:mod:`.backtrack`): back along its own trail to the last junction's hub, then on along the
-next-best candidate there, and a new leg searches from it; each backtrack is logged in the
-record's ``backtracks``. The episode ends when ``at_destination`` says so (success), when a
-leg fails with nothing left to try (the goal on no sign that could be found, every branch
-of the last junction tried, grounding failed), or when the leg, backtrack, time or step
-budget is spent (an honest give-up, with the reason).
+next-best candidate there, and a new leg searches from it; when every branch there has been
+tried, it goes back one junction further, and so on to the first. Each return to a junction
+is logged in the record's ``backtracks``. The episode ends when ``at_destination`` says so
+(success), when a leg fails with nothing left to try (the goal on no sign that could be
+found, every branch of every junction tried, grounding failed), or when the leg, backtrack,
+time or step budget is spent (an honest give-up, with the reason).
 """
 
 from __future__ import annotations
@@ -97,12 +98,15 @@ def navigate(robot: Robot, goal: str, perception: Perception, parser: SignParser
 
     agent = ActiveSignScene(robot, perception, parser, reasoner, cfg.active, record=record, done=done,
                             on_decision=decided)
-    choice: JunctionChoice | None = None
+    # The junctions decided at, oldest first; one whose branches are all tried is dropped
+    # and the robot goes back one junction further.
+    choices: list[JunctionChoice] = []
+    exhausted: list[JunctionChoice] = []
     heading = origin = None
     reason = f"leg budget ({cfg.max_legs}) spent"
     t0 = time.perf_counter()
     for _ in range(cfg.max_legs):
-        can_backtrack = choice is not None and len(record["backtracks"]) < cfg.max_backtracks
+        can_backtrack = bool(choices) and len(record["backtracks"]) < cfg.max_backtracks
         agent.fail_at_dead_end = can_backtrack
         leg_start = robot.pose().xy
         leg = agent.run_leg(goal, heading_hint=heading, origin_xy=origin)
@@ -114,16 +118,22 @@ def navigate(robot: Robot, goal: str, perception: Perception, parser: SignParser
             break
         if leg.state is State.FAILED:
             if leg.last_state is State.SEARCH and can_backtrack:
-                assert choice is not None
-                back = _backtrack(robot, agent, choice, trail, leg.reason, done, record)
+                back = None
+                while choices and len(record["backtracks"]) < cfg.max_backtracks:
+                    back = _backtrack(robot, agent, choices[-1], trail, leg.reason, done, record)
+                    if back is not None or done():
+                        break
+                    exhausted.append(choices.pop())
                 if back is not None:
                     heading, origin = back
                     continue
-                reason = (f"gave up: {leg.reason}; every branch at leg {choice.leg}'s junction tried "
-                          f"({', '.join(choice.tried)})")
+                tried = "; ".join(f"leg {c.leg}'s junction ({', '.join(c.tried)})" for c in exhausted)
+                reason = f"gave up: {leg.reason}; every branch tried at {tried}" if exhausted else f"gave up: {leg.reason}"
+                if choices:
+                    reason += f" (backtrack budget ({cfg.max_backtracks}) spent)"
             else:
                 reason = f"gave up: {leg.reason}"
-                if leg.last_state is State.SEARCH and choice is not None:
+                if leg.last_state is State.SEARCH and choices:
                     reason += f" (backtrack budget ({cfg.max_backtracks}) spent)"
             break
         g = leg.grounding
@@ -131,6 +141,8 @@ def navigate(robot: Robot, goal: str, perception: Perception, parser: SignParser
             # The scene's first sign is the one the leg read (see ActiveSignScene._scene).
             choice = junction_choice(g, leg.scene.signs[0], leg.origin_xy, leg=agent.legs, crumb=decided_at,
                                      came_from_xy=leg_start)
+            if choice is not None:
+                choices.append(choice)
         # The next leg searches on the way the sign sent us, moving away from the subgoal.
         heading = leg.heading_rad if leg.heading_rad is not None else robot.pose().yaw
         origin = None
