@@ -133,3 +133,16 @@ def test_observe_carries_the_odometry_pose():
     assert robot.render_of(frame.index) is not None
     big = robot.observe(width=640, height=480)
     assert big.rgb.shape == (480, 640, 3) and big.index == frame.index + 1
+
+
+def test_travel_stops_after_its_distance_budget():
+    from signscene.robot.motion import travel
+
+    free = box(0, -2, 30, 2)
+    poly = np.array(free.exterior.coords)[:-1]
+    robot = SimRobot(_boxed(free, (1.0, 0.0)), np.random.default_rng(0), QUIET)
+    m = travel(robot, np.array([20.0, 0.0]), poly, [], done=lambda: False, max_distance_m=5.0)
+    assert not m.reached and 5.0 <= m.distance_m < 6.01  # steps of at most 1 m
+    assert robot.true_pose().x == pytest.approx(1.0 + m.distance_m, abs=0.05)
+    m = travel(robot, np.array([20.0, 0.0]), poly, [], done=lambda: False)
+    assert m.reached and robot.true_pose().x == pytest.approx(20.0, abs=0.2)

@@ -222,12 +222,13 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
         if isinstance(self.robot, AimableCamera):
             self.robot.aim_camera(pan, tilt)
 
-    def _travel(self, goal_xy: np.ndarray, yaw: float | None = None, *, tolerance_m: float = 0.15) -> Motion:
+    def _travel(self, goal_xy: np.ndarray, yaw: float | None = None, *, tolerance_m: float = 0.15,
+                max_distance_m: float = math.inf) -> Motion:
         """:func:`~signscene.robot.motion.travel` in this leg's fused floor polygon."""
         assert self._leg is not None
         poly = ground_polygon(self._leg.builder.build().paths)
         return travel(self.robot, goal_xy, poly, self.blocked, done=self.done, yaw=yaw, tolerance_m=tolerance_m,
-                      max_replans=self.config.max_replans)
+                      max_replans=self.config.max_replans, max_distance_m=max_distance_m)
 
     # --- states ---------------------------------------------------------------------------
 
@@ -259,7 +260,7 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
             leg.origin = self.robot.pose().xy
             return State.SEARCH, "no floor ahead; turning back"
         self.heading_hint = yaw
-        m = self._travel(target)
+        m = self._travel(target, max_distance_m=2.0 * self.config.advance_m)
         if m.distance_m < 0.3:
             # The fused floor is too thin to plan in (a narrow path), or the robot is pinned:
             # drive straight on, else sideways, else back, whichever frees it.

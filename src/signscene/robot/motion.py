@@ -54,12 +54,13 @@ def open_heading(floor_xy: np.ndarray, here: np.ndarray, origin: np.ndarray, pre
 
 def travel(robot: Robot, goal_xy: np.ndarray, polygon_xy: np.ndarray, blocked: list[tuple[np.ndarray, float]],
            *, done: Callable[[], bool], yaw: float | None = None, tolerance_m: float = 0.15,
-           max_replans: int = 4) -> Motion:
+           max_replans: int = 4, max_distance_m: float = math.inf) -> Motion:
     """Drive to ``goal_xy`` along a route planned in the floor polygon (straight if none).
 
-    Moves in steps of at most 1 m, stopping early when ``done`` says so. After a contact it
-    remembers the obstacle just ahead in ``blocked`` (appended in place), backs off and
-    plans around it, up to ``max_replans`` times.
+    Moves in steps of at most 1 m, stopping early when ``done`` says so or after
+    ``max_distance_m`` (a detour around an obstacle must not carry a searching robot far
+    past what it has not looked at). After a contact it remembers the obstacle just ahead in
+    ``blocked`` (appended in place), backs off and plans around it, up to ``max_replans`` times.
     """
     goal = np.asarray(goal_xy, dtype=np.float64)[:2]
     total = dist = 0.0
@@ -82,8 +83,8 @@ def travel(robot: Robot, goal_xy: np.ndarray, polygon_xy: np.ndarray, blocked: l
                     robot.drive(-0.3, 0.0, 1.0)
                     bumped = True
                     break
-                if done():
-                    return Motion(duration_s=total, distance_m=dist, bumped=False, reached=False)
+                if done() or dist >= max_distance_m:
+                    return Motion(duration_s=total, distance_m=dist, bumped=bumped, reached=False)
             if bumped:
                 break
         if not bumped:
