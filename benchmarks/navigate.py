@@ -10,9 +10,13 @@ costs that decide whether the loop keeps up with a 10 Hz camera on one core:
   frame, fusion of its signs, structures and floor into the local map), rendering excluded;
 * ``control_tick_ms``: one 0.1 s control tick (controller and simulation step);
 * ``decision_ms``: one decision (reading a sign from its aligned views, or grounding the
-  goal: matching, map render, reasoning), excluding any VLM call (none offline).
+  goal: matching, map render, reasoning), excluding any VLM call (none offline);
+* ``realtime_factor``: the robot's own computing (all of the above plus planning) per
+  second of robot time; below 1 the robot never waits for its computer on one core;
+* ``perceived_hz``: frames perceived per second of robot time (one per scan stop).
 
-Run: ``OMP_NUM_THREADS=1 python benchmarks/navigate.py --episodes 20``.
+Run: ``OMP_NUM_THREADS=1 python benchmarks/navigate.py --episodes 20`` (``--jobs 2`` halves
+the wall time on two cores; timings are then measured with a neighbour on the other core).
 """
 
 from __future__ import annotations
@@ -33,12 +37,12 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--signs", choices=("sim-truth", "ocr"), default="sim-truth")
+    parser.add_argument("--jobs", type=int, default=1)
     args = parser.parse_args()
     records = []
     with tempfile.TemporaryDirectory() as out:
         summary = run_navigate_bench(args.episodes, args.seed, out, base=replace(EpisodeConfig(), signs=args.signs),
-                                     on_episode=records.append)
-    p90 = [r["perception_ms_p90"] for r in records if r.get("perception_ms_p90") is not None]
+                                     jobs=args.jobs, on_episode=records.append)
     print(json.dumps({
         "episodes": summary["episodes"],
         "success_rate": summary["success_rate"],
@@ -47,8 +51,11 @@ def main() -> None:
         "backtracks": summary["backtracks"],
         "decision_ms": summary["decision_ms"],
         "perception_ms": summary["perception_ms"],
-        "perception_ms_p90": round(float(np.max(p90)), 3) if p90 else None,
+        "perception_ms_p90": summary["perception_ms_p90_worst"],
         "control_tick_ms": summary["control_tick_ms"],
+        "realtime_factor": summary["realtime_factor"],
+        "perceived_hz": summary["perceived_hz"],
+        "jobs": args.jobs,
         "wall_s_per_episode": round(float(np.mean([r["wall_s"] for r in records])), 2),
         "signs": args.signs,
         "failures": summary["failures"],
