@@ -1,0 +1,32 @@
+"""Fusion of per-frame observations into the SignScene (paper section 3.3).
+
+This is the only stateful stage. Feed frames with their detections to a
+:class:`SceneBuilder` and call :meth:`SceneBuilder.build`:
+
+* **signs**: 3D points from mask + depth, a robust plane fit for the normal (oriented toward
+  the camera), the board's extent in its plane; detections are associated with sign
+  instances per frame by the Hungarian algorithm on centroid distance and normal angle, and
+  fused with count-weighted running means. Views within ``tau_dist_m`` and ``tau_angle_deg``
+  are kept, ranked by how frontal and how large the board is.
+* **structures**: 3D segments matched to map objects per frame (Hungarian, gated by the
+  distance to the object's fused points, same class only); fused voxelised points; a
+  gravity-aligned oriented box (yaw from the top-down minimum-area rectangle); confidence is
+  the mean detection score.
+* **paths**: path pixels with depth into a voxel grid with hit counts; memory is bounded by
+  the number of voxels, not the number of frames. Voxels without enough hits in their
+  neighbourhood are dropped as outliers.
+
+Per-detection and per-frame problems (no depth, empty mask, too few points, grazing view)
+are counted in ``provenance["skipped"]``, never raised.
+
+Modules: :mod:`~signscene.fuse.config` (:class:`FusionConfig`), :mod:`~signscene.fuse.fitting`
+(board plane, gravity-aligned box), :mod:`~signscene.fuse.voxels` (sparse voxel hit counts),
+:mod:`~signscene.fuse.tracks` (sign and structure tracks, merging duplicates and fragments) and
+:mod:`~signscene.fuse.builder` (:class:`SceneBuilder`).
+"""
+
+from signscene.fuse.builder import SceneBuilder
+from signscene.fuse.config import FusionConfig
+from signscene.fuse.fitting import fit_plane_ransac, oriented_box_gravity
+
+__all__ = ["FusionConfig", "SceneBuilder", "fit_plane_ransac", "oriented_box_gravity"]

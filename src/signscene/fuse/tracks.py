@@ -1,0 +1,136 @@
+"""Per-frame observations and the sign and structure tracks they build, with the merging of
+duplicate sign tracks and of structure fragments when the scene is built."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from signscene.fuse.fitting import oriented_box_gravity
+from signscene.fuse.voxels import _VoxelCounter
+from signscene.instructions import StructureClass
+from signscene.scene import SignView
+
+
+@dataclass(slots=True, kw_only=True)
+class _SignObs:
+    center: np.ndarray
+    normal: np.ndarray
+    size: np.ndarray
+    view: SignView
+    crop: np.ndarray
+    text: str
+    truncated: bool
+
+
+@dataclass(slots=True, kw_only=True)
+class _SignTrack:
+    id: int
+    count: int
+    center: np.ndarray
+    normal: np.ndarray
+    size: np.ndarray
+    full_count: int = 0
+    views: list[tuple[SignView, np.ndarray]] = field(default_factory=list)
+    texts: Counter[str] = field(default_factory=Counter)
+
+    def absorb(self, obs: _SignObs, max_views: int, keep_view: bool) -> None:
+        # A board cut by the image border biases centre and size: such observations only
+        # count, unless the track has seen nothing better yet.
+        self.count += 1
+        if not obs.truncated or self.full_count == 0:
+            if not obs.truncated and self.full_count == 0:
+                self.center, self.normal, self.size = obs.center, obs.normal, obs.size
+            else:
+                n_geom = self.full_count if not obs.truncated else self.count - 1
+                w = 1.0 / (n_geom + 1)
+                self.center = self.center + (obs.center - self.center) * w
+                normal = self.normal + (obs.normal - self.normal) * w
+                self.normal = normal / np.linalg.norm(normal)
+                self.size = self.size + (obs.size - self.size) * w
+            if not obs.truncated:
+                self.full_count += 1
+        keep_view = keep_view and not obs.truncated
+        if obs.text:
+            self.texts[obs.text] += 1
+        if keep_view:
+            self.views.append((obs.view, obs.crop))
+            self.views.sort(key=lambda vc: (-vc[0].rank_score, vc[0].frame_index))
+            del self.views[max_views:]
+
+
+@dataclass(slots=True, kw_only=True)
+class _StructureTrack:
+    id: int
+    cls: StructureClass
+    voxels: _VoxelCounter
+    scores: list[float]
+    tree: cKDTree | None = None
+
+    def points(self) -> np.ndarray:
+        return self.voxels.centers()
+
+
+
+def _merge_duplicate_signs(
+    tracks: list[_SignTrack], *, merge_radius_m: float, merge_angle_deg: float, max_views: int
+) -> list[_SignTrack]:
+    """Sign tracks with duplicates joined, in id order.
+
+    A track within ``merge_radius_m`` and ``merge_angle_deg`` of one seen more often is folded
+    into that one (in place: the surviving track objects are updated).
+    """
+    merged: list[_SignTrack] = []
+    for t in sorted(tracks, key=lambda t: -t.count):
+        for m in merged:
+            angle = float(np.degrees(np.arccos(np.clip(t.normal @ m.normal, -1.0, 1.0))))
+            if np.linalg.norm(t.center - m.center) <= merge_radius_m and angle <= merge_angle_deg:
+                total = m.count + t.count
+                m.center = (m.center * m.count + t.center * t.count) / total
+                nrm = m.normal * m.count + t.normal * t.count
+                m.normal = nrm / np.linalg.norm(nrm)
+                m.size = (m.size * m.count + t.size * t.count) / total
+                m.count = total
+                m.full_count += t.full_count
+                m.texts.update(t.texts)
+                m.views = sorted(m.views + t.views, key=lambda vc: (-vc[0].rank_score, vc[0].frame_index))[:max_views]
+                break
+        else:
+            merged.append(t)
+    return sorted(merged, key=lambda t: t.id)
+
+
+def _merge_structure_fragments(structures: list[_StructureTrack], *, voxel_m: float) -> list[_StructureTrack]:
+    """Tracks with fragments of one structure joined (copies; the given tracks are unchanged).
+
+    A structure first seen in part (the foot of an escalator, one lift door) can start a
+    track that later views, gated on the other track's points, never join. Two tracks of
+    one class are one structure when their points touch (within two voxels) and their
+    union is no wider than the wider of them (plus a voxel): pieces along its length. Two
+    escalators side by side touch too, but their union is twice as wide, so they stay two.
+    ``voxel_m`` is the voxel size of the structures' points.
+    """
+    touch_m = 2.0 * voxel_m
+    merged: list[_StructureTrack] = []
+    for t in sorted(structures, key=lambda s: (-len(s.scores), s.cls.value, s.id)):
+        pts = t.points()
+        for m in merged:
+            if m.cls is not t.cls or len(pts) < 3:
+                continue
+            mine = m.points()
+            if len(mine) < 3 or cKDTree(mine).query(pts, k=1)[0].min() > touch_m:
+                continue
+            width = max(oriented_box_gravity(mine)[1][1], oriented_box_gravity(pts)[1][1])
+            if oriented_box_gravity(np.vstack([mine, pts]))[1][1] > width + voxel_m:
+                continue
+            m.voxels.merge(t.voxels)
+            m.scores = m.scores + t.scores
+            break
+        else:
+            copy = _VoxelCounter(t.voxels.voxel_m)
+            copy.merge(t.voxels)
+            merged.append(_StructureTrack(id=t.id, cls=t.cls, voxels=copy, scores=list(t.scores)))
+    return merged
