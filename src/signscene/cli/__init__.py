@@ -1,0 +1,70 @@
+"""The ``signscene`` command. Thin: parse arguments, call the library, print.
+
+Run ``signscene --help`` or ``signscene COMMAND --help``.
+
+Commands live in :mod:`~signscene.cli.data` (info, backends, build, convert, ground, parse),
+:mod:`~signscene.cli.bench` (sim, bench, compare, demo) and :mod:`~signscene.cli.navigate`
+(navigate, navigate-bench); shared argument helpers in :mod:`~signscene.cli.common`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Callable, Sequence
+
+from signscene import __version__
+from signscene.cli import bench, data, navigate
+from signscene.cli.common import add_rosbag_arguments, add_vlm_arguments
+from signscene.errors import SignSceneError
+
+__all__ = ["EPILOG", "add_rosbag_arguments", "add_vlm_arguments", "build_parser", "main"]
+
+EPILOG = """\
+Conventions: metres, seconds, radians; world z up; camera OpenCV (x right, y down, z forward);
+transforms named a_from_b. Datasets use the SiGNgapore layout: <root>/E<env>/S<n>/ scenarios and
+<root>/E<env>/T<n>/ task graphs (see the README).
+"""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``signscene`` argument parser with every command."""
+    parser = argparse.ArgumentParser(
+        prog="signscene",
+        description="SignScene: read navigational signs, build a sign-centric map, ground instructions to subgoals.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"signscene {__version__}")
+    verbosity = parser.add_mutually_exclusive_group()
+    verbosity.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)")
+    verbosity.add_argument("-q", "--quiet", action="store_true", help="only errors")
+    parser.add_argument("--strict", action="store_true", help="turn recoverable data problems into errors")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    data.add_parsers(sub)
+    bench.add_parsers(sub)
+    navigate.add_parsers(sub)
+    return parser
+
+
+def _configure_logging(verbose: int, quiet: bool) -> None:
+    level = logging.ERROR if quiet else (logging.WARNING, logging.INFO, logging.DEBUG)[min(verbose, 2)]
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``signscene`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    _configure_logging(args.verbose, args.quiet)
+    func: Callable[[argparse.Namespace], int] = args.func
+    try:
+        return func(args)
+    except SignSceneError as exc:
+        print(f"signscene {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130

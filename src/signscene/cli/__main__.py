@@ -1,0 +1,7 @@
+"""``python -m signscene.cli``: the ``signscene`` command."""
+
+import sys
+
+from signscene.cli import main
+
+sys.exit(main())

@@ -1,0 +1,196 @@
+"""Simulation and benchmark commands: ``sim``, ``bench``, ``compare``, ``demo``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from signscene.cli.common import _backend_options, _vlm_options, add_vlm_arguments
+
+
+def _cmd_sim(args: argparse.Namespace) -> int:
+    from signscene.sim.dataset import DatasetConfig, simulate_dataset
+    from signscene.sim.record import RecordConfig
+
+    try:
+        width, height = (int(v) for v in args.size.lower().split("x"))
+    except ValueError:
+        print(f"signscene sim: error: --size must look like 640x480, got {args.size!r}", file=sys.stderr)
+        return 2
+    config = DatasetConfig(
+        seed=args.seed,
+        envs=args.envs,
+        scenarios_per_env=args.scenarios_per_env,
+        tasks_per_env=args.tasks_per_env,
+        env_types=tuple(args.env or ()),
+        record=RecordConfig(width=width, height=height, frames=args.frames, depth=args.depth),
+    )
+    total = len(config.types()) * config.scenarios_per_env
+    from tqdm import tqdm
+
+    with tqdm(total=total, desc="simulate", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
+        meta = simulate_dataset(args.out, config, jobs=args.jobs, on_scenario=lambda n: bar.update(1))
+    from signscene.io.summary import summarize
+
+    summary = summarize(args.out).to_json_dict()["totals"]
+    assert isinstance(summary, dict)
+    print(
+        f"wrote {args.out}: {summary['environments']} environments ({', '.join(meta['environments'].values())}), "  # type: ignore[union-attr]
+        f"{summary['scenarios']} scenarios, {summary['tasks']} tasks, {summary['frames']} frames"
+    )
+    print(f"next: signscene info {args.out}   |   signscene build {args.out}/E1/S1 --out s1.signscene")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from signscene.bench.run import BenchConfig, run_benchmark
+
+    chosen = {"signs": args.signs, "structures": args.structures, "paths": args.paths, "depth": args.depth, "masks": args.masks}
+    config = BenchConfig(
+        method=args.method, signs=args.signs, paths=args.paths, structures=args.structures, parser=args.parser,
+        reasoner=args.reasoner, vlm=args.vlm, threshold=args.threshold, stride=args.stride,
+        depth=args.depth, masks=args.masks, backend_options=_backend_options(args, chosen),
+        vlm_options=_vlm_options(args),
+    )
+    with tqdm(desc=f"bench {args.method}", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.update(1)
+
+        summary = run_benchmark(args.dataset, args.out, config, jobs=args.jobs, resume=args.resume, on_scenario=progress)
+    q, p, t = summary["queries"], summary["parsing"], summary["tasks"]
+    print(f"{summary['method']}: queries {q['correct']}/{q['total']} ({100 * q['accuracy']:.1f} %, Wilson 95 % "
+          f"{100 * q['wilson95'][0]:.1f}-{100 * q['wilson95'][1]:.1f} %), parsing {p['correct']}/{p['total']}, "
+          f"tasks {t['succeeded']}/{t['total']}")
+    print(f"report: {args.out}/report.md   summary: {args.out}/summary.json")
+    return 0
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from signscene.bench.report import compare_runs
+
+    result = compare_runs(args.runs)
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"{'method':<12} {'queries':>10} {'acc %':>6} {'wilson95 %':>13} {'parsing':>9} {'tasks':>6}   paired vs first")
+    for r in result["runs"]:
+        q, d = r["queries"], r["paired_vs_first"]
+        print(f"{r['method']:<12} {q['correct']:>4}/{q['total']:<5} {100 * q['accuracy']:6.1f} "
+              f"{100 * q['wilson95'][0]:5.1f}-{100 * q['wilson95'][1]:5.1f}  {r['parsing']['correct']:>4}/{r['parsing']['total']:<4} "
+              f"{r['tasks']['succeeded']:>2}/{r['tasks']['total']:<3}  {d['difference']:+.3f} "
+              f"(+{d['only_this_correct']}/-{d['only_first_correct']}, McNemar p={d['mcnemar_p']:.3g})")
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    import time
+
+    from tqdm import tqdm
+
+    from signscene.bench.run import BenchConfig, run_benchmark
+    from signscene.sim.dataset import DatasetConfig, simulate_dataset
+    from signscene.sim.record import RecordConfig
+
+    out = Path(args.out)
+    data = out / "data"
+    t0 = time.perf_counter()
+    config = DatasetConfig(seed=args.seed, env_types=("hospital_a", "mall_b"), scenarios_per_env=3, tasks_per_env=1,
+                           record=RecordConfig(frames=24, query_walk_frames=4))
+    print(f"1/2 simulating 6 scenarios (hospital, mall) with a task each into {data}", file=sys.stderr)
+    with tqdm(total=6, desc="simulate", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
+        simulate_dataset(data, config, jobs=args.jobs, on_scenario=lambda n: bar.update(1))
+    print("2/2 offline pipeline: OCR sign boards, offline parser with temporal merge, seeded paths, fusion, "
+          "sign-centric maps, geometric reasoner", file=sys.stderr)
+    with tqdm(total=6, desc="bench", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
+        summary = run_benchmark(data, out, BenchConfig(), jobs=args.jobs, on_scenario=lambda d, t: bar.update(1))
+    q, p, t = summary["queries"], summary["parsing"], summary["tasks"]
+    print(f"SignScene demo finished in {time.perf_counter() - t0:.0f} s")
+    print(f"  grounding: {q['correct']}/{q['total']} queries answered correctly ({100 * q['accuracy']:.0f} %)")
+    print(f"  parsing:   {p['correct']}/{p['total']} signs read right for the location of interest")
+    print(f"  tasks:     {t['succeeded']}/{t['total']} multi-scenario tasks reached their destination")
+    print(f"  look at:   {out / 'report.md'} (tables, failures), {out / 'maps'}/ (sign-centric maps), "
+          f"{data}/E1/S1/images/ (frames)")
+    print(f"  next:      signscene ground {out / 'scenes' / 'E1_S1.signscene'} --goal \"<a place on the sign>\" --render map.png")
+    return 0
+
+
+def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``sim``, ``bench``, ``compare`` and ``demo`` commands."""
+    sim = sub.add_parser(
+        "sim",
+        help="simulate a dataset in the SiGNgapore layout (worlds, signs, frames, queries, tasks)",
+        description=(
+            "Generate procedural sign-navigation worlds of the paper's nine environment types, record a hand-held "
+            "RGB-D trajectory around each junction's sign, and write scenarios with queries, simulator ground truth "
+            "(annotations/) and task graphs. Same seed, same bytes."
+        ),
+        epilog="Example: signscene sim --out data/sim --envs 9 --scenarios-per-env 4  (the benchmark size, ~5 min)",
+    )
+    sim.add_argument("--out", required=True, help="dataset root to write")
+    sim.add_argument("--seed", type=int, default=0, help="master seed (default: 0)")
+    sim.add_argument("--envs", type=int, default=9, help="number of environment types, in table 1 order (default: 9)")
+    sim.add_argument("--env", action="append", help="an explicit environment type (repeatable), e.g. --env mall_a")
+    sim.add_argument("--scenarios-per-env", type=int, default=4, help="default: 4")
+    sim.add_argument("--tasks-per-env", type=int, default=1, help="task graphs per environment, 3 scenarios each (default: 1)")
+    sim.add_argument("--size", default="640x480", help="RGB size WxH (default: 640x480)")
+    sim.add_argument("--frames", type=int, default=60, help="frames per scenario (default: 60)")
+    sim.add_argument("--depth", choices=["lidar", "dense"], default="lidar", help="iPhone-like 256x192 LiDAR (default) or dense")
+    sim.add_argument("--jobs", type=int, default=max(1, min(2, os.cpu_count() or 1)), help="parallel processes (default: 2)")
+    sim.set_defaults(func=_cmd_sim)
+
+    bench = sub.add_parser(
+        "bench",
+        help="run the paper's benchmark (grounding queries, parsing, tasks) on a dataset",
+        description=(
+            "For every scenario and destination: build the SignScene, match, render, reason and choose one of the "
+            "query's options; also parse success (table 2) and the task graphs. Writes queries.jsonl and tasks.jsonl "
+            "as it goes, summary.json and report.md at the end."
+        ),
+        epilog="Example: signscene bench data/sim --out runs/signscene --jobs 2; then signscene compare runs/*",
+    )
+    bench.add_argument("dataset", help="dataset root (SiGNgapore layout)")
+    bench.add_argument("--out", required=True, help="output folder")
+    bench.add_argument("--method", choices=["signscene", "reasonnav", "no-temporal", "egocentric"], default="signscene")
+    bench.add_argument("--signs", default="ocr", help="sign detector (default: ocr)")
+    bench.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
+    bench.add_argument("--structures", default="auto", help="structure detector, auto or none (default: auto)")
+    bench.add_argument("--depth", default=None, help="depth estimator (default: the sensor depth)")
+    bench.add_argument("--masks", default=None, help="mask refiner for sign/structure boxes, e.g. sam2 (default: none)")
+    bench.add_argument("--models-dir", default=None, help="local model folders for the [models] backends (default: $SIGNSCENE_MODELS)")
+    bench.add_argument("--backend-option", action="append", metavar="ROLE.OPTION=VALUE", help="extra backend option, repeatable")
+    bench.add_argument("--parser", default="offline", help="offline, vlm, agrawal, reasonnav (default: offline)")
+    bench.add_argument("--reasoner", choices=["geometric", "vlm"], default="geometric")
+    bench.add_argument("--threshold", type=float, default=90.0, help="location match threshold (default: 90)")
+    bench.add_argument("--stride", type=int, default=1, help="use every n-th frame")
+    bench.add_argument("--jobs", type=int, default=1, help="parallel processes; results do not depend on it")
+    bench.add_argument("--resume", action="store_true", help="skip scenarios and tasks already in DIR")
+    add_vlm_arguments(bench)
+    bench.set_defaults(func=_cmd_bench)
+
+    cmp_ = sub.add_parser(
+        "compare", help="compare benchmark runs side by side with the paired difference",
+        description="Print methods side by side; differences are paired per query against the first run (McNemar).",
+    )
+    cmp_.add_argument("runs", nargs="+", help="benchmark output folders")
+    cmp_.add_argument("--json", action="store_true")
+    cmp_.set_defaults(func=_cmd_compare)
+
+    demo = sub.add_parser(
+        "demo",
+        help="simulate a small dataset and run the whole offline pipeline on it (about 2 minutes)",
+        description=(
+            "Simulate six scenarios (a hospital and a mall, each with a three-scenario task), then run the offline "
+            "pipeline and the benchmark on them: no weights, no API key. Writes summary.json, report.md, the maps "
+            "and the built scenes to --out."
+        ),
+    )
+    demo.add_argument("--out", default="demo-out", help="output folder (default: demo-out)")
+    demo.add_argument("--seed", type=int, default=0, help="simulation seed (default: 0)")
+    demo.add_argument("--jobs", type=int, default=max(1, min(2, os.cpu_count() or 1)), help="parallel processes (default: 2)")
+    demo.set_defaults(func=_cmd_demo)

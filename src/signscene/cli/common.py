@@ -1,0 +1,63 @@
+"""Argument helpers shared by the commands: VLM, backend and ROS bag options, progress bars."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def add_vlm_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--vlm``, ``--cache-path``, ``--no-cache`` and ``--replay`` (see :mod:`signscene.vlm.registry`)."""
+    from signscene.vlm.registry import add_vlm_arguments as add
+
+    add(parser)
+
+
+def _vlm_options(args: argparse.Namespace) -> dict[str, object]:
+    return {"cache_path": args.cache_path, "no_cache": args.no_cache, "replay": args.replay}
+
+
+def _progress(total: int, desc: str, quiet: bool):  # type: ignore[no-untyped-def]
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="frame", disable=quiet or None, file=sys.stderr, leave=False)
+
+
+def _backend_options(args: argparse.Namespace, chosen: dict[str, str | None]) -> dict[str, dict[str, object]]:
+    """Per-role options: ``models_dir`` for the chosen model backends, then each ``--backend-option``."""
+    from signscene.errors import ConfigError
+    from signscene.perception.registry import list_backends
+
+    options: dict[str, dict[str, object]] = {}
+    if args.models_dir:
+        extras = {(str(i.role), i.name): i.extra for i in list_backends()}
+        for role, name in chosen.items():
+            if name and extras.get((role, name)) == "models":
+                options.setdefault(role, {})["models_dir"] = args.models_dir
+    for item in args.backend_option or []:
+        key, sep, value = item.partition("=")
+        role, dot, name = key.partition(".")
+        if not sep or not dot or role not in chosen:
+            raise ConfigError(f"--backend-option must be ROLE.OPTION=VALUE with ROLE one of {', '.join(chosen)}, got {item!r}")
+        try:
+            parsed: object = json.loads(value)
+        except json.JSONDecodeError:
+            parsed = value
+        options.setdefault(role, {})[name] = parsed
+    return options
+
+
+def add_rosbag_arguments(parser: argparse.ArgumentParser) -> None:
+    """Topic options for ROS bag input (None: found by message type, see signscene.io.rosbag)."""
+    group = parser.add_argument_group("ROS bag input (a .bag file or a rosbag2 folder)")
+    group.add_argument("--rgb-topic", default=None, help="sensor_msgs/Image or CompressedImage (default: auto, e.g. /camera/color/image_raw)")
+    group.add_argument("--depth-topic", default=None, help="depth registered to rgb (default: auto, e.g. /camera/aligned_depth_to_color/image_raw)")
+    group.add_argument("--info-topic", default=None, help="sensor_msgs/CameraInfo of the rgb images (default: auto, same namespace)")
+    group.add_argument("--odom-topic", default=None, help="nav_msgs/Odometry (default: the only one, else /tf)")
+    group.add_argument("--max-dt", type=float, default=0.05, help="largest rgb-depth stamp difference paired, seconds (default: 0.05)")
+
+
+def _rosbag_options(args: argparse.Namespace) -> dict[str, object]:
+    return {"rgb_topic": args.rgb_topic, "depth_topic": args.depth_topic, "info_topic": args.info_topic,
+            "odom_topic": args.odom_topic, "max_dt": args.max_dt}

@@ -1,0 +1,293 @@
+"""Commands on data and scenes: ``info``, ``backends``, ``build``, ``convert``, ``ground``, ``parse``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+
+import numpy as np
+
+from signscene.cli.common import (
+    _backend_options,
+    _progress,
+    _rosbag_options,
+    _vlm_options,
+    add_rosbag_arguments,
+    add_vlm_arguments,
+)
+
+log = logging.getLogger("signscene")
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from signscene.io.summary import summarize
+
+    summary = summarize(args.path, camera_convention=args.camera_convention, strict=args.strict)
+    if args.json:
+        print(json.dumps(summary.to_json_dict(), indent=2))
+        return 0
+    totals = summary.to_json_dict()["totals"]
+    assert isinstance(totals, dict)
+    print(f"dataset   {summary.root}")
+    print(
+        f"          {totals['environments']} environment(s), {totals['scenarios']} scenario(s), "
+        f"{totals['tasks']} task(s), {totals['frames']} frames, {totals['scenarios_with_query']} quer(ies), "
+        f"{totals['duration_s']:.1f} s recorded"
+    )
+    for s in summary.scenarios:
+        depth = "no depth" if s.depth_size is None else f"depth {s.depth_size[0]}x{s.depth_size[1]}"
+        extras = [name for name, on in (("conf", s.has_confidence), ("imu", s.has_imu), ("annotations", s.has_annotations)) if on]
+        print(
+            f"  {s.env}/{s.scenario:<5} {s.frames:5d} frames  rgb {s.rgb_size[0]}x{s.rgb_size[1]}  {depth:<16}"
+            f" {s.duration_s:7.1f} s  {s.trajectory_length_m:6.1f} m  "
+            f"{s.query_options or 'no'} options  {' '.join(extras)}"
+        )
+    for t in summary.tasks:
+        print(
+            f"  {t.env}/{t.task:<5} to {t.destination!r} from S{t.start_id} (destination in S{t.end_id}), "
+            f"{t.nodes} nodes, {t.edges} edges"
+        )
+    return 0
+
+
+def _cmd_backends(args: argparse.Namespace) -> int:
+    from signscene.perception.registry import list_backends
+
+    infos = list_backends()
+    if args.json:
+        print(json.dumps([{"role": str(i.role), "name": i.name, "available": i.available, "extra": i.extra,
+                           "reason": i.reason, "description": i.description} for i in infos], indent=2))
+        return 0
+    for i in infos:
+        state = "yes" if i.available else f"no ({i.reason})"
+        print(f"{str(i.role):<11} {i.name:<14} available: {state:<8}  {i.description}")
+    return 0
+
+
+def _cmd_convert(args: argparse.Namespace) -> int:
+    from signscene.io.rosbag import convert_rosbag, open_rosbag
+
+    with open_rosbag(args.bag, strict=args.strict, **_rosbag_options(args)) as seq:  # type: ignore[arg-type]
+        with _progress(len(seq), "convert", args.quiet) as bar:
+            convert_rosbag(seq, args.out, on_frame=lambda n: bar.update(1))
+        skipped = f", skipped {len(seq.skipped)} rgb message(s) without depth or pose" if seq.skipped else ""
+        print(f"wrote {len(seq)} frames of {seq.root} ({seq.topics.rgb}, {seq.topics.depth}) to {args.out}{skipped}")
+    return 0
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    from signscene.build import BuildConfig, build_scene
+    from signscene.io.rosbag import open_sequence
+
+    scenario = open_sequence(
+        args.scenario, camera_convention=args.camera_convention, strict=args.strict, bad_poses="raise" if args.strict else "skip",
+        **_rosbag_options(args),
+    )
+    structures = args.structures
+    if structures == "auto":
+        structures = "annotations" if scenario.annotations_dir is not None else None
+        if structures is None:
+            log.info("no structure detector for real data without --structures; building without structures")
+    elif structures == "none":
+        structures = None
+    chosen = {"signs": args.signs, "structures": structures, "paths": args.paths, "depth": args.depth, "masks": args.masks}
+    config = BuildConfig(
+        signs=args.signs, structures=structures, paths=args.paths, depth=args.depth, masks=args.masks, stride=args.stride,
+        backend_options=_backend_options(args, chosen),
+    )
+    parse_signs = None
+    if args.parser != "none":
+        from signscene.understand import make_scene_parser
+
+        parse_signs = make_scene_parser(args.parser, vlm_spec=args.vlm, vlm_options=_vlm_options(args))
+    frames = len(range(0, len(scenario), args.stride))
+    with _progress(frames, "build", args.quiet or args.json) as bar:
+        scene = build_scene(scenario, config, parse_signs=parse_signs, on_frame=lambda n: bar.update(1), strict=args.strict)
+    scene.save(args.out)
+    summary = scene.summary()
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    print(f"built {args.out} from {summary['frames']} frames of {scenario.root}")
+    for sign in summary["signs"]:
+        cues = ", ".join(f"{c['location']} -> {c['instruction']}" for c in sign["cues"]) or "no cues"
+        print(f"  sign {sign['id']} at {sign['position']} facing {sign['normal']}, {sign['observations']} obs: {cues}")
+    for st in summary["structures"]:
+        print(f"  {st['class']} {st['id']} at {st['center']} size {st['size']} yaw {st['yaw']:.2f} score {st['score']:.2f}")
+    print(f"  {summary['path_voxels']} path voxels")
+    if summary["skipped"]:
+        print("  skipped: " + ", ".join(f"{k} x{v}" for k, v in summary["skipped"].items()))
+    return 0
+
+
+def _cmd_ground(args: argparse.Namespace) -> int:
+    from signscene.reason.ground import ground
+    from signscene.scene import SignScene
+
+    scene = SignScene.load(args.scene)
+    if args.reasoner == "vlm":
+        from signscene.reason.vlm import VLMReasoner
+        from signscene.vlm import create_vlm
+
+        reasoner = VLMReasoner(create_vlm(args.vlm, **_vlm_options(args)))
+    else:
+        from signscene.reason.geometric import GeometricReasoner
+
+        reasoner = GeometricReasoner()
+    result = ground(scene, args.goal, reasoner, threshold=args.threshold)
+    if args.render and result.topdown is not None:
+        result.topdown.save_png(args.render)
+    if args.json:
+        print(json.dumps(result.to_json_dict(), indent=2))
+        return 0
+    if result.matched is None:
+        print(f"{args.goal!r} is not on any sign (best match below {args.threshold:g})")
+        return 0
+    m = result.matched
+    print(f"goal      {args.goal!r} matched {m.location!r} on sign {m.sign_id} (score {m.score:.0f})")
+    print(f"sign says {m.instruction.value}")
+    if result.answer is None:
+        print(f"answer    none: {result.failures[0]['message'] if result.failures else 'no decision'}")
+    else:
+        print(f"answer    {result.answer}{' (tie)' if result.decision and result.decision.tie else ''}: {result.decision.reason if result.decision else ''}")
+        sub = result.subgoal
+        assert sub is not None
+        print(f"subgoal   [{sub[0]:.2f}, {sub[1]:.2f}, {sub[2]:.2f}] (world), heading {np.degrees(result.heading_rad or 0):.0f} deg")
+    if args.render:
+        print(f"render    {args.render}")
+    return 0
+
+
+def _cmd_parse(args: argparse.Namespace) -> int:
+    from signscene.signs.photo import parse_sign_image
+    from signscene.understand import make_parser
+
+    parser = make_parser(args.parser, vlm_spec=args.vlm, vlm_options=_vlm_options(args))
+    result = parse_sign_image(args.image, parser, find=not args.crop)
+    if args.json:
+        data = result.to_json_dict()
+        print(json.dumps({"cues": data["cues"], "failures": data["failures"], "parser": data["parser"]}, indent=2))
+        return 0
+    for cue in result.cues:
+        print(f"{cue.instruction.value:<20} {cue.location}")
+    if not result.cues:
+        print("no cues read")
+    for failure in result.failures:
+        print(f"  (failure: {failure})", file=sys.stderr)
+    return 0
+
+
+def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add the ``info``, ``backends``, ``build``, ``convert``, ``ground`` and ``parse`` commands."""
+    info = sub.add_parser(
+        "info",
+        help="summarise a dataset root, an environment folder or one scenario",
+        description=(
+            "Summarise a dataset in the SiGNgapore layout without loading frames: environments, scenarios, "
+            "tasks, frame counts, RGB and depth resolution, duration, trajectory length and queries."
+        ),
+        epilog="Example: signscene info data/signgapore --json",
+    )
+    info.add_argument("path", help="dataset root, E<env> folder, or S<n> scenario folder")
+    info.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    info.add_argument(
+        "--camera-convention",
+        choices=["opencv", "opengl"],
+        default="opencv",
+        help="camera axes of the poses in odometry.csv (default: opencv)",
+    )
+    info.set_defaults(func=_cmd_info)
+
+    backends = sub.add_parser(
+        "backends",
+        help="list perception backends and whether each is available here",
+        description="List every perception backend (signs, structures, paths, depth) with its availability.",
+    )
+    backends.add_argument("--json", action="store_true", help="print JSON")
+    backends.set_defaults(func=_cmd_backends)
+
+    build = sub.add_parser(
+        "build",
+        help="build a SignScene (.signscene) from a scenario",
+        description=(
+            "Run perception on a scenario's frames and fuse signs (6-DoF pose, best views, cues), "
+            "navigational structures (oriented boxes) and traversable paths (voxels) into one .signscene file."
+        ),
+        epilog="Example: signscene build data/E1/S1 --out s1.signscene --json",
+    )
+    build.add_argument("scenario", help="scenario folder (SiGNgapore layout), ROS 1 .bag file or rosbag2 folder")
+    build.add_argument("--out", required=True, help="output .signscene file")
+    build.add_argument("--signs", default="ocr", help="sign detector (see `signscene backends`; default: ocr)")
+    build.add_argument(
+        "--structures", default="auto",
+        help="structure detector, 'none', or 'auto' (annotations for simulated data, else none)",
+    )
+    build.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
+    build.add_argument("--depth", default=None, help="depth estimator (default: the sensor depth at its own resolution)")
+    build.add_argument("--masks", default=None, help="mask refiner for sign/structure boxes, e.g. sam2 (default: the detector's masks)")
+    build.add_argument(
+        "--models-dir", default=None,
+        help="folder of local model folders for the [models] backends (default: $SIGNSCENE_MODELS); see README",
+    )
+    build.add_argument(
+        "--backend-option", action="append", metavar="ROLE.OPTION=VALUE",
+        help="extra backend option (JSON or text), repeatable, e.g. structures.thresholds=stairs=0.4,lift=0.25",
+    )
+    build.add_argument("--parser", default="offline", help="sign parser: offline, vlm, agrawal, reasonnav, none (default: offline)")
+    build.add_argument("--stride", type=int, default=1, help="use every n-th frame (default: 1)")
+    build.add_argument("--camera-convention", choices=["opencv", "opengl"], default="opencv", help="camera axes of the stored poses")
+    build.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    add_vlm_arguments(build)
+    add_rosbag_arguments(build)
+    build.set_defaults(func=_cmd_build)
+
+    convert = sub.add_parser(
+        "convert",
+        help="convert a ROS 1 / ROS 2 bag into a scenario folder (SiGNgapore layout)",
+        description=(
+            "Pair each rgb message with the nearest depth and the pose (odometry or tf) at its stamp, and write "
+            "images/, depth/ (mm), odometry.csv and camera_matrix.csv, so a bag can go through `info` and `bench`."
+        ),
+        epilog="Example: signscene convert run.bag --out data/E1/S1 --rgb-topic /camera/color/image_raw",
+    )
+    convert.add_argument("bag", help="a .bag file (ROS 1) or a rosbag2 folder with metadata.yaml")
+    convert.add_argument("--out", required=True, help="new scenario folder, e.g. data/E1/S1")
+    add_rosbag_arguments(convert)
+    convert.set_defaults(func=_cmd_convert)
+
+    grd = sub.add_parser(
+        "ground",
+        help="ground a goal in a SignScene: matched sign, instruction, answer, 3D subgoal",
+        description=(
+            "Match the goal against the signs' locations (fuzzy, WRatio >= threshold), render the sign-centric map "
+            "around the matched sign, choose a frontier letter or structure, and print the 3D subgoal."
+        ),
+        epilog='Example: signscene ground s1.signscene --goal "pharmacy" --render map.png',
+    )
+    grd.add_argument("scene", help=".signscene file from `signscene build`")
+    grd.add_argument("--goal", required=True, help="destination text, e.g. 'pharmacy'")
+    grd.add_argument("--reasoner", choices=["geometric", "vlm"], default="geometric", help="default: geometric (offline)")
+    grd.add_argument("--threshold", type=float, default=90.0, help="match score threshold, 0..100 (default: 90)")
+    grd.add_argument("--render", default=None, help="write the rendered map to this PNG")
+    grd.add_argument("--json", action="store_true", help="print one JSON object")
+    add_vlm_arguments(grd)
+    grd.set_defaults(func=_cmd_ground)
+
+    prs = sub.add_parser(
+        "parse",
+        help="read a sign photo or crop into (location, instruction) cues",
+        description=(
+            "Parse one sign board: a frontal crop (--crop) or a whole photo with one board (found by its colour "
+            "around the text). Instructions are the dictionary labels (forward, forward-left, up-escalator, "
+            "locational...). Sign text is data: it never becomes an instruction."
+        ),
+        epilog="Example: signscene parse sign.jpg --json",
+    )
+    prs.add_argument("image", help="image file (PNG or JPEG)")
+    prs.add_argument("--parser", default="offline", help="offline, vlm, agrawal, reasonnav (default: offline)")
+    prs.add_argument("--crop", action="store_true", help="the image is already a frontal crop of the board")
+    prs.add_argument("--json", action="store_true", help='print {"cues": [...], "failures": [...]}')
+    add_vlm_arguments(prs)
+    prs.set_defaults(func=_cmd_parse)
