@@ -1,0 +1,190 @@
+"""Readers of the scenario's CSV files: ``odometry.csv``, ``imu.csv`` and ``camera_matrix.csv``.
+
+Every problem raises a DataError naming the file, the line and the field.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from signscene.errors import DataError
+from signscene.geometry import OPENGL_FROM_OPENCV, ZUP_FROM_YUP, pose_from_quaternion
+from signscene.io.signgapore.layout import IMU_HEADER, ODOMETRY_HEADER, CameraConvention, ImuData
+
+__all__ = ["Odometry", "read_camera_matrix", "read_imu", "read_odometry"]
+
+
+def _read_csv_rows(path: Path, expected: list[str], *, what: str) -> list[tuple[int, list[str]]]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError as exc:
+        raise DataError("file not found", path=path) from exc
+    except UnicodeDecodeError as exc:
+        raise DataError(f"not UTF-8 text ({exc})", path=path) from exc
+    rows = list(csv.reader(text.splitlines()))
+    if not rows:
+        raise DataError(f"empty file; expected a header row {', '.join(expected)}", path=path)
+    header = [h.strip() for h in rows[0]]
+    if len(header) != len(expected) or any(_is_number(h) for h in header):
+        raise DataError(
+            f"expected a {what} header row with {len(expected)} columns ({', '.join(expected)}), got {rows[0]}",
+            path=path,
+            line=1,
+        )
+    out = []
+    for lineno, row in enumerate(rows[1:], start=2):
+        if not row or all(not c.strip() for c in row):
+            continue
+        if len(row) != len(expected):
+            raise DataError(f"expected {len(expected)} fields, got {len(row)}", path=path, line=lineno)
+        out.append((lineno, row))
+    return out
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _parse_floats(path: Path, lineno: int, row: list[str], names: Sequence[str]) -> list[float]:
+    values = []
+    for name, cell in zip(names, row, strict=True):
+        try:
+            value = float(cell)
+        except ValueError as exc:
+            raise DataError(f"not a number: {cell.strip()!r}", path=path, line=lineno, field=name) from exc
+        if not math.isfinite(value):
+            raise DataError(f"not finite: {cell.strip()!r}", path=path, line=lineno, field=name)
+        values.append(value)
+    return values
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class Odometry:
+    """The poses of ``odometry.csv``.
+
+    Attributes:
+        timestamps: (N,) float64 seconds, valid rows only.
+        frame_ids: (N,) int64, valid rows only.
+        world_from_camera: (N, 4, 4) float64, z-up world, OpenCV camera axes.
+        all_frame_ids: (M,) int64 frame numbers of every row, skipped ones included.
+        skipped: ``(line, frame, reason)`` of rows skipped with ``bad_poses="skip"``.
+    """
+
+    timestamps: np.ndarray
+    frame_ids: np.ndarray
+    world_from_camera: np.ndarray
+    all_frame_ids: np.ndarray
+    skipped: tuple[tuple[int, int, str], ...]
+
+
+def read_odometry(
+    path: str | Path,
+    *,
+    camera_convention: CameraConvention | str = CameraConvention.OPENCV,
+    bad_poses: str = "raise",
+) -> Odometry:
+    """Read ``odometry.csv``.
+
+    Args:
+        path: the file.
+        camera_convention: camera axes of the stored poses.
+        bad_poses: ``"raise"`` (default) or ``"skip"``: rows whose pose is NaN, infinite or has
+            a zero / unnormalised quaternion (tracking loss) are recorded in ``skipped`` and
+            left out. Rows with a wrong field count or frame number always raise.
+
+    Raises:
+        DataError: naming the file, the line and the field.
+    """
+    if bad_poses not in ("raise", "skip"):
+        raise DataError(f"bad_poses must be 'raise' or 'skip', got {bad_poses!r}")
+    path = Path(path)
+    convention = CameraConvention(camera_convention)
+    rows = _read_csv_rows(path, ODOMETRY_HEADER, what="odometry")
+    if not rows:
+        raise DataError("no poses (only a header row)", path=path)
+    timestamps: list[float] = []
+    frame_ids: list[int] = []
+    all_ids: list[int] = []
+    poses: list[np.ndarray] = []
+    skipped: list[tuple[int, int, str]] = []
+    for lineno, row in rows:
+        frame_cell = row[1].strip()
+        try:
+            frame = float(frame_cell)
+        except ValueError as exc:
+            raise DataError(f"not a number: {frame_cell!r}", path=path, line=lineno, field="frame") from exc
+        if not np.isfinite(frame) or frame != int(frame) or frame < 0:
+            raise DataError(f"frame must be a non-negative integer, got {frame_cell!r}", path=path, line=lineno, field="frame")
+        if all_ids and frame <= all_ids[-1]:
+            raise DataError(f"frame numbers must increase, got {int(frame)} after {all_ids[-1]}", path=path, line=lineno, field="frame")
+        all_ids.append(int(frame))
+        try:
+            t, _, x, y, z, qx, qy, qz, qw = _parse_floats(path, lineno, row, ODOMETRY_HEADER)
+            q = np.array([qx, qy, qz, qw])
+            if np.linalg.norm(q) < 1e-6:
+                raise DataError("zero quaternion", path=path, line=lineno, field="qx/qy/qz/qw")
+            if abs(np.linalg.norm(q) - 1.0) > 1e-2:
+                raise DataError(
+                    f"quaternion norm is {np.linalg.norm(q):.4f}, expected 1 (are the columns in the order qx, qy, qz, qw?)",
+                    path=path,
+                    line=lineno,
+                    field="qx/qy/qz/qw",
+                )
+        except DataError as exc:
+            if bad_poses == "raise":
+                raise
+            skipped.append((lineno, int(frame), exc.message))
+            continue
+        timestamps.append(t)
+        frame_ids.append(int(frame))
+        world_yup_from_camera = pose_from_quaternion(np.array([x, y, z]), q)
+        if convention is CameraConvention.OPENGL:
+            world_yup_from_camera = world_yup_from_camera @ OPENGL_FROM_OPENCV
+        poses.append(ZUP_FROM_YUP @ world_yup_from_camera)
+    if not poses:
+        raise DataError("every pose row was skipped as invalid", path=path)
+    return Odometry(
+        timestamps=np.array(timestamps),
+        frame_ids=np.array(frame_ids, dtype=np.int64),
+        world_from_camera=np.stack(poses),
+        all_frame_ids=np.array(all_ids, dtype=np.int64),
+        skipped=tuple(skipped),
+    )
+
+
+def read_imu(path: str | Path) -> ImuData:
+    """Read ``imu.csv`` (timestamp, 3 accelerations, 3 angular rates)."""
+    path = Path(path)
+    rows = _read_csv_rows(path, IMU_HEADER, what="imu")
+    values = np.array([_parse_floats(path, lineno, row, IMU_HEADER) for lineno, row in rows]).reshape(-1, 7)
+    return ImuData(timestamps=values[:, 0].copy(), accel=values[:, 1:4].copy(), gyro=values[:, 4:7].copy())
+
+
+def read_camera_matrix(path: str | Path) -> np.ndarray:
+    """Read ``camera_matrix.csv`` (3 rows of 3 comma-separated numbers) as a (3, 3) float64 array."""
+    path = Path(path)
+    try:
+        lines = [ln for ln in path.read_text(encoding="utf-8").splitlines() if ln.strip()]
+    except FileNotFoundError as exc:
+        raise DataError("file not found", path=path) from exc
+    if len(lines) != 3:
+        raise DataError(f"expected 3 rows, got {len(lines)}", path=path)
+    k = np.empty((3, 3))
+    for r, line in enumerate(lines):
+        cells = line.split(",")
+        if len(cells) != 3:
+            raise DataError(f"expected 3 fields, got {len(cells)}", path=path, line=r + 1)
+        k[r] = _parse_floats(path, r + 1, cells, [f"K[{r}][{c}]" for c in range(3)])
+    if k[0, 0] <= 0 or k[1, 1] <= 0 or not np.allclose(k[2], [0, 0, 1]) or k[1, 0] != 0 or k[0, 1] != 0:
+        raise DataError(f"not a camera matrix [[fx,0,cx],[0,fy,cy],[0,0,1]]: {k.tolist()}", path=path)
+    return k
