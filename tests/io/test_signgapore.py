@@ -86,6 +86,10 @@ def test_negative_index_and_frame_by_id(scenario_dir: Path) -> None:
     assert sc[-1].index == 3 and sc.frame_by_id(2).index == 2
     with pytest.raises(IndexError):
         sc[4]
+    with pytest.raises(DataError, match="no frame 99 in this scenario") as err:
+        sc.frame_by_id(99)
+    assert err.value.path == sc.root
+    assert [f.index for f in sc.frames(stride=2)] == [0, 2]
 
 
 def test_video_scenario(tmp_path: Path) -> None:

@@ -17,7 +17,7 @@ Topic auto-detection is described in :mod:`signscene.io.rosbag.topics`, frame co
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
@@ -30,6 +30,7 @@ from signscene.io.rosbag.bag import _all_messages, _deserialize, _index, _open_r
 from signscene.io.rosbag.decode import _intrinsics, decode_depth, decode_rgb
 from signscene.io.rosbag.poses import _camera_poses, _norm_frame, _tf_tree, _time_range
 from signscene.io.rosbag.topics import RosbagTopics, _find_topics
+from signscene.io.sequence import FrameSequence
 from signscene.types import Frame, Intrinsics
 
 log = logging.getLogger(__name__)
@@ -57,8 +58,8 @@ class SkippedFrame:
     detail: str
 
 
-class RosbagSequence:
-    """The rgb-d frames of a bag with poses: the duck-typed interface of ``Scenario``.
+class RosbagSequence(FrameSequence):
+    """The rgb-d frames of a bag with poses, indexed like a ``Scenario``.
 
     Attributes:
         root: the bag path. topics: the topics read.
@@ -67,6 +68,8 @@ class RosbagSequence:
         intrinsics: of the rgb images (from camera_info K). depth_size: (w, h) of depth.
         skipped: every rgb message left out, with why; ``skipped_poses`` those without pose.
     """
+
+    missing_frame_message = "no frame {frame_id} in this bag's frames (skipped or out of range)"
 
     def __init__(self, *, root: Path, reader: Any, topics: RosbagTopics, rgb: _Stream, depth: _Stream, intrinsics: Intrinsics,
                  depth_size: tuple[int, int], positions: np.ndarray, depth_positions: np.ndarray, world_from_camera: np.ndarray,
@@ -85,7 +88,7 @@ class RosbagSequence:
         self.frame_ids = positions.astype(np.int64)
         self.timestamps = rgb.stamps[positions].copy()
         self.world_from_camera = world_from_camera
-        self._position = {int(f): i for i, f in enumerate(self.frame_ids)}
+        self._index_frames()
 
     @property
     def name(self) -> str:
@@ -129,20 +132,7 @@ class RosbagSequence:
         msgtype, raw = stream.cache[i]
         return _deserialize(self._reader, raw, msgtype, self.root, f"topic {stream.topic} message {i}")
 
-    def position_of(self, frame_id: int) -> int:
-        """Position of the frame made from rgb message ``frame_id``."""
-        try:
-            return self._position[int(frame_id)]
-        except KeyError as exc:
-            raise DataError(f"no frame {frame_id} in this bag's frames (skipped or out of range)", path=self.root) from exc
-
-    def __len__(self) -> int:
-        return len(self.frame_ids)
-
-    def __getitem__(self, i: int) -> Frame:
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"frame position {i} out of range for {len(self)} frames")
-        i %= len(self)
+    def _load(self, i: int) -> Frame:
         index, dindex = int(self._positions[i]), int(self._depth_positions[i])
         where = f"topic {self._rgb.topic} message {index}"
         try:
@@ -156,14 +146,6 @@ class RosbagSequence:
                             f"{self.intrinsics.width}x{self.intrinsics.height}", path=self.root)
         return Frame(index=index, timestamp=float(self.timestamps[i]), rgb=rgb, intrinsics=self.intrinsics,
                      world_from_camera=self.world_from_camera[i].copy(), depth=depth, source=f"{self.root}:{where}")
-
-    def frames(self, *, stride: int = 1) -> Iterator[Frame]:
-        """Iterate over frames in order, decoding one at a time."""
-        for i in range(0, len(self), stride):
-            yield self[i]
-
-    def frame_by_id(self, frame_id: int) -> Frame:
-        return self[self.position_of(frame_id)]
 
     def close(self) -> None:
         """Close the bag; frames can no longer be read."""

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +11,7 @@ from PIL import Image
 from signscene.errors import DataError
 from signscene.io import images as imio
 from signscene.io.query import Query, read_query
+from signscene.io.sequence import FrameSequence
 from signscene.io.signgapore.csvfiles import read_camera_matrix, read_imu, read_odometry
 from signscene.io.signgapore.layout import DEPTH_SUFFIXES, IMAGE_SUFFIXES, CameraConvention, GravityCheck
 from signscene.types import Frame, Intrinsics
@@ -39,12 +39,14 @@ def _frame_files(
     return [by_id[int(f)] for f in frame_ids]
 
 
-class Scenario:
+class Scenario(FrameSequence):
     """One recorded (or simulated) scenario, read lazily: frames load on access.
 
     Use :func:`open_scenario`. Indexing is by position (``0 .. len - 1``); ``frame_ids`` maps a
     position to the recording's frame number (what ``query.json`` refers to).
     """
+
+    missing_frame_message = "no frame {frame_id} in this scenario"
 
     def __init__(
         self,
@@ -66,7 +68,7 @@ class Scenario:
         self._all_frame_ids = odometry.all_frame_ids
         self.skipped_poses = odometry.skipped
         """Rows of odometry.csv left out with ``bad_poses="skip"``: (line, frame, reason)."""
-        self._position = {int(f): i for i, f in enumerate(self.frame_ids)}
+        self._index_frames()
         self._video: imio.VideoReader | None = None
         self._rgb_files: list[Path] | None = None
         images = self.root / "images"
@@ -157,20 +159,7 @@ class Scenario:
         positions = self.world_from_camera[:, :3, 3]
         return float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum())
 
-    def position_of(self, frame_id: int) -> int:
-        """Position (0-based index) of the frame with recording number ``frame_id``."""
-        try:
-            return self._position[int(frame_id)]
-        except KeyError as exc:
-            raise DataError(f"no frame {frame_id} in this scenario", path=self.root) from exc
-
-    def __len__(self) -> int:
-        return len(self.frame_ids)
-
-    def __getitem__(self, i: int) -> Frame:
-        if not -len(self) <= i < len(self):
-            raise IndexError(f"frame position {i} out of range for {len(self)} frames")
-        i %= len(self)
+    def _load(self, i: int) -> Frame:
         if self._rgb_files is not None:
             source = self._rgb_files[i]
             rgb = imio.read_rgb(source)
@@ -206,14 +195,6 @@ class Scenario:
             confidence=confidence,
             source=str(source),
         )
-
-    def frames(self, *, stride: int = 1) -> Iterator[Frame]:
-        """Iterate over frames in order, loading one at a time."""
-        for i in range(0, len(self), stride):
-            yield self[i]
-
-    def frame_by_id(self, frame_id: int) -> Frame:
-        return self[self.position_of(frame_id)]
 
     def check_gravity(self, *, samples: int = 5, min_points: int = 50) -> GravityCheck:
         """Check that the floor seen at the bottom of the depth images lies below the camera.
