@@ -108,3 +108,26 @@ def test_episode_succeeds_and_is_deterministic(episode):
     b = run_episode(ONE_SIGN)
     assert [r["scenario"] for r in a["recorded"]] == ["E1/S1"] and "recorded" not in b
     assert _strip(a) == _strip(b)  # recording changes nothing the robot does
+
+
+def test_a_pinned_robot_stops_searching_that_way():
+    # A 4 m wide corridor ending in a wall at x = 10; the robot stands at the wall, and the
+    # map claims open floor straight through it: every advance bumps and gets nowhere.
+    from shapely.geometry import box
+
+    base = build_nav_world("mall_a", 0, hops=1)
+    j = dataclasses.replace(base.junctions[0], free=box(0, -2, 10, 2))
+    nav = dataclasses.replace(base, junctions=(j,), start_xy=(9.5, 0.0), start_yaw=0.0)
+    robot, agent = _agent(nav, scan_steps=2)
+    agent.begin_leg("Nowhere", heading_hint=0.0)
+    agent._open_heading = lambda prefer, step_m=3.0: (0.0, 6.0, robot.pose().xy + np.array([3.0, 0.0]))
+    agent._new_sign = lambda scene: None
+    agent.fail_at_dead_end = True
+    reasons = []
+    for _ in range(6):
+        state, why = agent.search()
+        reasons.append(why)
+        if state is not State.SEARCH:
+            break
+    assert state is State.FAILED and why.startswith("stuck"), reasons
+    assert len(reasons) == 4  # three advances, then the check

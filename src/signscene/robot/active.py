@@ -4,8 +4,9 @@ One :class:`ActiveSignScene` leg runs a small state machine, one method per stat
 
     SEARCH   look ahead, then turn in place, detecting signs (a new one: facing us, not
              behind us, not read yet); none: advance along the open floor that leads away
-             from where the leg began, and search again (budgeted); at a dead end turn
-             back, or end the leg when ``fail_at_dead_end`` (the loop can backtrack)
+             from where the leg began, and search again (budgeted); at a dead end (or
+             after three advances that got nowhere) turn back, or end the leg when
+             ``fail_at_dead_end`` (the loop can backtrack)
     APPROACH servo to a viewpoint facing the sign head-on at a reading distance, tilting the
              camera for high boards, re-estimating the sign pose from depth on the way
     PARSE    read the sign from the aligned views; goal not on it: back to SEARCH
@@ -272,6 +273,15 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
                     break
         if m.bumped:
             self.heading_hint = wrap_angle(yaw + math.radians(30))
+        leg.advance_xy.append(self.robot.pose().xy)
+        if len(leg.advance_xy) > 3 and float(np.linalg.norm(leg.advance_xy[-1] - leg.advance_xy[-4])) < 2.0:
+            # Three advances that got nowhere: pinned among obstacles. Treat it as a dead end.
+            if self.fail_at_dead_end:
+                return State.FAILED, f"stuck: three search advances moved less than 2 m (after {leg.advances})"
+            self.heading_hint = wrap_angle(yaw + math.pi)
+            leg.origin = self.robot.pose().xy
+            leg.advance_xy = []
+            return State.SEARCH, "stuck; turning back"
         return State.SEARCH, f"no new sign; advanced {m.distance_m:.1f} m" + (" (bumped)" if m.bumped else "")
 
     def parse(self) -> tuple[State, str]:

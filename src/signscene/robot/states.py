@@ -114,6 +114,8 @@ class LegState:
     read_frames: list[Frame] = field(default_factory=list)
     parsed: SceneSign | None = None
     advances: int = 0
+    advance_xy: list[np.ndarray] = field(default_factory=list)
+    """Where each search advance ended (odometry), to tell when the robot is pinned."""
     grounding: Grounding | None = None
     scene: SignScene | None = None
     origin: np.ndarray | None = None
