@@ -15,6 +15,7 @@ from signscene.fuse import SceneBuilder
 from signscene.robot.base import turn_to, wrap_angle
 from signscene.robot.states import LIVE_FUSION, State
 from signscene.scene import SceneSign
+from signscene.types import Frame
 
 if TYPE_CHECKING:
     from signscene.robot.active import ActiveSignScene
@@ -36,6 +37,19 @@ class ServoMixin:
         yaw = float(math.atan2(-n[1], -n[0]))
         return xy, yaw, float(math.atan2(rise, dist))
 
+    def _look(self: ActiveSignScene, sign: SceneSign, radius_m: float) -> tuple[Frame, list[SceneSign]]:
+        """Observe a reading frame; the signs detected in it alone within ``radius_m`` of ``sign``.
+
+        The pose used for reading comes from the aligned view alone: earlier, distant or
+        cut-off views would only blur it.
+        """
+        w = self.config.read_width
+        frame = self.robot.observe(width=w, height=w * 3 // 4)
+        det = self._perceive(frame)
+        here = SceneBuilder(LIVE_FUSION)
+        here.add(frame, signs=det)
+        return frame, [s for s in here.build().signs if np.linalg.norm(s.position - sign.position) < radius_m]
+
     def _camera_height(self: ActiveSignScene) -> float:
         return float(getattr(getattr(self.robot, "config", None), "camera_height_m", 1.3))
 
@@ -56,14 +70,17 @@ class ServoMixin:
                 flat = max(float(np.linalg.norm(sign.position[:2] - self.robot.pose().xy)), 0.5)
                 tilt = float(math.atan2(float(sign.position[2]) - self._camera_height(), flat))
             self._aim(0.0, tilt)
-            w = self.config.read_width
-            frame = self.robot.observe(width=w, height=w * 3 // 4)
-            det = self._perceive(frame)
-            # The pose used for reading comes from the aligned view alone: earlier, distant or
-            # cut-off views would only blur it.
-            here = SceneBuilder(LIVE_FUSION)
-            here.add(frame, signs=det)
-            near = [s for s in here.build().signs if np.linalg.norm(s.position - sign.position) < self.config.seen_radius_m]
+            frame, near = self._look(sign, self.config.seen_radius_m)
+            if not near and not leg.read_frames:
+                # A board estimated from one far view can be a metre or two off, and the
+                # viewpoint's camera then misses it: look straight at the estimate, wider.
+                turn_to(self.robot, self._heading_to(sign.position[:2]))
+                flat = max(float(np.linalg.norm(sign.position[:2] - self.robot.pose().xy)), 0.5)
+                self._aim(0.0, float(math.atan2(float(sign.position[2]) - self._camera_height(), flat)))
+                frame, near = self._look(sign, 2.0 * self.config.seen_radius_m)
+                if near and it + 1 < self.config.servo_iterations:
+                    sign = min(near, key=lambda s: float(np.linalg.norm(s.position - sign.position)))
+                    continue  # plan the viewpoint again from the better estimate
             if not near and leg.read_frames:
                 break  # an earlier round's view is still good for reading
             if not near:
