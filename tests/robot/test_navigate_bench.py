@@ -40,7 +40,7 @@ def _strip(rec: dict) -> dict:
 
 
 def test_bench_writes_episodes_and_summary_and_jobs_do_not_change_results(tmp_path, capsys):
-    args = ["-q", "navigate-bench", "--episodes", "2", "--seed", "3", "--env", "mall_c"]
+    args = ["-q", "navigate-bench", "--episodes", "2", "--seed", "1", "--env", "mall_c"]
     assert main([*args, "--out", str(tmp_path / "a")]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert main([*args, "--out", str(tmp_path / "b"), "--jobs", "2"]) == 0
