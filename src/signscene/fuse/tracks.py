@@ -4,7 +4,7 @@ duplicate sign tracks and of structure fragments when the scene is built."""
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -78,10 +78,11 @@ class _StructureTrack:
 def _merge_duplicate_signs(
     tracks: list[_SignTrack], *, merge_radius_m: float, merge_angle_deg: float, max_views: int
 ) -> list[_SignTrack]:
-    """Sign tracks with duplicates joined, in id order.
+    """Sign tracks with duplicates joined, in id order (copies; the given tracks are unchanged).
 
     A track within ``merge_radius_m`` and ``merge_angle_deg`` of one seen more often is folded
-    into that one (in place: the surviving track objects are updated).
+    into (a copy of) that one, so building again after more frames starts from the tracks
+    as they were.
     """
     merged: list[_SignTrack] = []
     for t in sorted(tracks, key=lambda t: -t.count):
@@ -99,7 +100,7 @@ def _merge_duplicate_signs(
                 m.views = sorted(m.views + t.views, key=lambda vc: (-vc[0].rank_score, vc[0].frame_index))[:max_views]
                 break
         else:
-            merged.append(t)
+            merged.append(replace(t, views=list(t.views), texts=Counter(t.texts)))
     return sorted(merged, key=lambda t: t.id)
 
 
