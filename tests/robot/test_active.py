@@ -130,4 +130,4 @@ def test_a_pinned_robot_stops_searching_that_way():
         if state is not State.SEARCH:
             break
     assert state is State.FAILED and why.startswith("stuck"), reasons
-    assert len(reasons) == 4  # three advances, then the check
+    assert len(reasons) == 4  # the fourth advance's end is within 2 m of the first's

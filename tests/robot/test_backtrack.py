@@ -110,6 +110,7 @@ class _ScriptedAgent:
         self.legs = 0
         self.fail_at_dead_end = False
         self.flags: list[bool] = []
+        _ScriptedAgent.last = self
 
     def run_leg(self, goal, *, heading_hint=None, origin_xy=None):
         from signscene.robot.states import LegResult, State
@@ -156,6 +157,8 @@ def test_an_exhausted_junction_sends_the_robot_one_junction_further_back(monkeyp
     robot = _StillRobot()
     result = nav_mod.navigate(robot, "X", None, None, None, at_destination=lambda: robot.at is not None)
     assert result.succeeded and calls == [2, 1] and result.backtracks == 2
+    # A leg may end at a dead end (for the loop to backtrack) only once a junction was decided.
+    assert _ScriptedAgent.last.flags == [False, True, True, True]
 
     # With every junction exhausted the episode gives up, naming them.
     calls.clear()

@@ -275,7 +275,8 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
             self.heading_hint = wrap_angle(yaw + math.radians(30))
         leg.advance_xy.append(self.robot.pose().xy)
         if len(leg.advance_xy) > 3 and float(np.linalg.norm(leg.advance_xy[-1] - leg.advance_xy[-4])) < 2.0:
-            # Three advances that got nowhere: pinned among obstacles. Treat it as a dead end.
+            # The last three advances (the ends of advances k-3 and k) got nowhere: pinned
+            # among obstacles. Treat it as a dead end.
             if self.fail_at_dead_end:
                 return State.FAILED, f"stuck: three search advances moved less than 2 m (after {leg.advances})"
             self.heading_hint = wrap_angle(yaw + math.pi)
@@ -317,7 +318,7 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
     def _try_ground(self, reasoner: Any = None) -> Grounding:
         """Ground the goal in the current scene with ``reasoner`` (default: the agent's)."""
         t0 = time.perf_counter()
-        g = ground(self._scene(), self.goal, reasoner or self.reasoner, threshold=self.config.threshold)
+        g = ground(self._scene(), self.goal, self.reasoner if reasoner is None else reasoner, threshold=self.config.threshold)
         self.record["timing"]["decision_ms"].append(round(1000 * (time.perf_counter() - t0), 2))
         return g
     def ground(self) -> tuple[State, str]:

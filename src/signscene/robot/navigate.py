@@ -127,6 +127,9 @@ def navigate(robot: Robot, goal: str, perception: Perception, parser: SignParser
                 if back is not None:
                     heading, origin = back
                     continue
+                if at_destination() or over_time():  # reached (or out of time) on the way back
+                    reason = "destination reached" if at_destination() else f"time budget ({cfg.max_time_s:.0f} s) spent"
+                    break
                 tried = "; ".join(f"leg {c.leg}'s junction ({', '.join(c.tried)})" for c in exhausted)
                 reason = f"gave up: {leg.reason}; every branch tried at {tried}" if exhausted else f"gave up: {leg.reason}"
                 if choices:

@@ -78,6 +78,9 @@ class ServoMixin:
                 flat = max(float(np.linalg.norm(sign.position[:2] - self.robot.pose().xy)), 0.5)
                 self._aim(0.0, float(math.atan2(float(sign.position[2]) - self._camera_height(), flat)))
                 frame, near = self._look(sign, 2.0 * self.config.seen_radius_m)
+                # Wider, so only a board facing the same way, and only one: not a neighbour.
+                near = [s for s in near if float(s.normal[:2] @ sign.normal[:2]) >= math.cos(math.radians(35.0))]
+                near = near if len(near) == 1 else []
                 if near and it + 1 < self.config.servo_iterations:
                     sign = min(near, key=lambda s: float(np.linalg.norm(s.position - sign.position)))
                     continue  # plan the viewpoint again from the better estimate

@@ -163,7 +163,7 @@ def run_episode(cfg: EpisodeConfig, *, out_dir: str | Path | None = None, record
         "bumps": robot.bumps, "final_junction": robot.junction, "vlm_calls": vlm.calls if vlm else 0,
         "decision_ms": _mean(timing.get("decision_ms", [])), "perception_ms": _mean(timing.get("perception_ms", [])),
         "perception_ms_p90": round(float(np.percentile(timing["perception_ms"], 90)), 3) if timing.get("perception_ms") else None,
-        "decisions": len(timing.get("decision_ms", [])),
+        "decisions": len(result.record.get("decisions", [])),
         "control_tick_ms": round(robot.control_tick_ms, 4), "wall_s": round(wall, 3),
         "loop_s": round(loop_s, 3), "simulator_s": round(robot.simulator_s, 3),
         "realtime_factor": round(loop_s / result.time_s, 4) if result.time_s > 0 else None,

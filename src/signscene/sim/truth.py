@@ -43,8 +43,8 @@ class SimTruthSignDetector(_Truth):
     Args:
         robot: The simulated robot whose frames are detected.
         max_view_angle_deg: Most oblique view of a face that counts.
-        min_fraction: Least visible board area, as a fraction of the image (0.0008: 60
-            pixels of a 320x240 frame, 245 of a 640x480 one), so that what is detected does
+        min_fraction: Least visible board area, as a fraction of the image (0.0008: 62
+            pixels of a 320x240 frame, 246 of a 640x480 one), so that what is detected does
             not depend on the frame size.
     """
 
