@@ -24,7 +24,6 @@ import os
 import re
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -36,6 +35,7 @@ from signscene.build import BuildConfig, build_scene
 from signscene.errors import ConfigError, SignSceneError
 from signscene.io import open_dataset, open_scenario
 from signscene.io.signgapore import Scenario
+from signscene.parallel import ordered_map
 from signscene.reason.ground import choose_option, ground, lift_pixel
 from signscene.scene import SignScene
 
@@ -338,13 +338,8 @@ def run_benchmark(
             if on_scenario:
                 on_scenario(finished, len(work))
 
-        if jobs > 1 and len(work) > 1:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                for records in pool.map(_run_scenario, work):
-                    take(records)
-        else:
-            for item in work:
-                take(_run_scenario(item))
+        for records in ordered_map(_run_scenario, work, jobs):
+            take(records)
     records = [done[q.key] for q in queries if q.key in done]
     tasks = run_tasks(ds, out, config, resume=resume)
     summary = summarize_run(records, tasks, config, dataset=str(dataset))

@@ -17,7 +17,6 @@ import dataclasses
 import json
 import os
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,6 +27,7 @@ from signscene import __version__
 from signscene.errors import ConfigError
 from signscene.instructions import Instruction
 from signscene.io.tasks import DEAD_END, TaskGraph, write_task
+from signscene.parallel import ordered_map
 from signscene.sim.envs import EnvType
 from signscene.sim.generate import generate_world
 from signscene.sim.record import QUERY_VIEW_HEIGHT_M, RecordConfig, _query_view, _visible_options, default_intrinsics, option_points, record_scenario
@@ -212,20 +212,11 @@ def simulate_dataset(
     work = [(p, str(root), config.record, config.seed) for p in plans]
     letters: dict[int, dict[str, str]] = {}
     done = 0
-    if jobs > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            for number, _, found in pool.map(_record_one, work):
-                letters[number] = found
-                done += 1
-                if on_scenario:
-                    on_scenario(done)
-    else:
-        for item in work:
-            number, _, found = _record_one(item)
-            letters[number] = found
-            done += 1
-            if on_scenario:
-                on_scenario(done)
+    for number, _, found in ordered_map(_record_one, work, jobs):
+        letters[number] = found
+        done += 1
+        if on_scenario:
+            on_scenario(done)
     for task in tasks:
         chain = task.ground_truth["chain"]  # type: ignore[index]
         env = task.ground_truth["env"]  # type: ignore[index]

@@ -10,13 +10,13 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from signscene.parallel import ordered_map
 from signscene.sim.dataset import ENV_ORDER
 from signscene.sim.nav_episode import EpisodeConfig, episode_hops, run_episode
 
@@ -104,13 +104,8 @@ def run_navigate_bench(episodes: int, seed: int, out_dir: str | Path, *, base: E
             if on_episode is not None:
                 on_episode(rec)
 
-        if jobs > 1 and len(work) > 1:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                for rec in pool.map(_run_one, work):
-                    take(rec)
-        else:
-            for item in work:
-                take(_run_one(item))
+        for rec in ordered_map(_run_one, work, jobs):
+            take(rec)
     summary = {"seed": seed, "pipeline": "vlm" if base.vlm else "offline", "signs_detector": base.signs, **summarize(records)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     return summary
