@@ -167,7 +167,11 @@ class SignStyle:
         symbol_layout: Symbol placement.
         row_height_m: Height of one row on the board, metres (glyphs scale with it).
         row_separators: Thin lines between rows.
-        bold: Bold typeface.
+        bold: Bold typeface (only where no family is given, see
+            :func:`signscene.sim.signs.board_size`).
+        family: Name of the board family (:mod:`signscene.sim.board_families`) whose
+            typeface, held-out symbol artwork and symbol panel the board is painted with;
+            the colours and symbol side above are the environment's own.
     """
 
     board_rgb: Rgb
@@ -178,6 +182,7 @@ class SignStyle:
     row_height_m: float = 0.2
     row_separators: bool = False
     bold: bool = True
+    family: str = "hospital_blue"
 
     def to_json_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -190,6 +195,7 @@ class SignStyle:
             "row_height_m": self.row_height_m,
             "row_separators": self.row_separators,
             "bold": self.bold,
+            "family": self.family,
         }
 
     @classmethod
@@ -204,6 +210,7 @@ class SignStyle:
             row_height_m=float(data["row_height_m"]),
             row_separators=bool(data["row_separators"]),
             bold=bool(data["bold"]),
+            family=str(data.get("family", "hospital_blue")),
         )
 
 

@@ -302,11 +302,11 @@ def _rows(branches: Sequence[Branch], structures: Sequence[Structure], frame: np
     return rows + body
 
 
-def _trim(rows: list[SignRow], mount: Mount, row_height: float, bold: bool) -> list[SignRow] | None:
+def _trim(rows: list[SignRow], mount: Mount, row_height: float, family: str) -> list[SignRow] | None:
     """Drop the longest destination rows until the board fits its mount (one row per branch kept)."""
     rows = list(rows)
     while True:
-        width, _ = board_size(rows, row_height_m=row_height, bold=bold)
+        width, _ = board_size(rows, row_height_m=row_height, family=family)
         body = [r for r in rows if r.branch_id is not None]
         if width <= _MAX_WIDTH_M[mount] and len(body) <= 7:
             return rows
@@ -354,7 +354,7 @@ def place_signs(layout: Layout, branches: Sequence[Branch], structures: Sequence
                 continue
             row_height = style.row_height_m * (0.85 if d.mount is Mount.TOTEM else 1.0)
             board = _fit(layout, arm, reader.id, d, branches, structures, signs, header,
-                         row_height, ceiling_m, spec.outdoor, plaza, style.bold)
+                         row_height, ceiling_m, spec.outdoor, plaza, style.family)
             if board is not None:
                 rows, centre, normal, width, height = board
                 signs.append(SignBoard(
@@ -370,7 +370,7 @@ def place_signs(layout: Layout, branches: Sequence[Branch], structures: Sequence
 
 def _fit(layout: Layout, arm: Arm, reader_id: int, d: _Draw, branches: Sequence[Branch],
          structures: Sequence[Structure], signs: Sequence[SignBoard], header: Sequence[str],
-         row_height: float, ceiling: float, outdoor: bool, plaza: bool, bold: bool,
+         row_height: float, ceiling: float, outdoor: bool, plaza: bool, family: str,
          ) -> tuple[list[SignRow], np.ndarray, np.ndarray, float, float] | None:
     """Place a board, choose its rows, size it, re-place it at its size and check nothing moved."""
     width, height = 1.6, 1.0
@@ -387,7 +387,7 @@ def _fit(layout: Layout, arm: Arm, reader_id: int, d: _Draw, branches: Sequence[
         new_rows = _rows(branches, structures, frame, reader_id, d, header, complete=not signs)
         if new_rows is None:
             return None
-        new_rows = _trim(new_rows, d.mount, row_height, bold)
+        new_rows = _trim(new_rows, d.mount, row_height, family)
         if new_rows is None:
             return None
         if new_rows == rows:
@@ -395,6 +395,6 @@ def _fit(layout: Layout, arm: Arm, reader_id: int, d: _Draw, branches: Sequence[
                 return None
             return rows, centre, normal, width, height
         rows = new_rows
-        width, height = board_size(rows, row_height_m=row_height, bold=bold)
+        width, height = board_size(rows, row_height_m=row_height, family=family)
     return None
 

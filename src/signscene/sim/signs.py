@@ -6,9 +6,15 @@ to texture pixel ``((W/2 - y) * px_per_m, (H/2 - z) * px_per_m)``, so text reads
 
 Layout, in units of the row height ``r``: a margin of ``0.3 r`` all round; locational rows
 first, each ``0.9 r`` high on a header band; then one ``r``-high line per destination with
-its symbol (``0.8 r`` square) left or right of the text. Glyphs are DejaVu Sans (bold by
-default) with an em of ``0.58 r``, so at the usual ``r = 0.18 m`` the capitals are 7.6 cm
-tall, about 10 px at 4 m in a 640x480 frame with a 63 degree field of view.
+its symbol (``0.8 r`` square) left or right of the text. Glyphs have an em of ``0.58 r``,
+so at the usual ``r = 0.18 m`` the capitals are about 7.6 cm tall, about 10 px at 4 m in a
+640x480 frame with a 63 degree field of view.
+
+Boards are painted in their style's board family (``SignStyle.family``, see
+:mod:`signscene.sim.board_families`): its typeface, its held-out symbol artwork
+(:mod:`signscene.sim.artwork`, never the parser's own :mod:`signscene.symbols` art) and its
+symbol panel; colours and symbol side are the environment's own. Text is drawn as stored
+(no case change), so a board's rows are its truth.
 """
 
 from __future__ import annotations
@@ -21,9 +27,11 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from signscene.instructions import Instruction, InstructionKind, meaning
+from signscene.sim.artwork import draw_sim_symbol
+from signscene.sim.board_families import family_font, get_family
 from signscene.sim.envs import Rgb, SignStyle, SymbolLayout
 from signscene.sim.world import SignBoard, SignRow
-from signscene.symbols import draw_symbol, font_path
+from signscene.symbols import font_path
 
 __all__ = [
     "MARGIN", "HEADER", "BoardLayout", "board_size", "board_layout", "render_sign_texture",
@@ -60,18 +68,20 @@ class BoardLayout:
     height_m: float
 
 
-@functools.lru_cache(maxsize=4)
-def _measure_font(bold: bool) -> ImageFont.FreeTypeFont:
-    return ImageFont.truetype(str(font_path(bold=bold)), size=_MEASURE_PX)
-
-
 @functools.lru_cache(maxsize=64)
-def _font(bold: bool, size_px: int) -> ImageFont.FreeTypeFont:
+def _dejavu(bold: bool, size_px: int) -> ImageFont.FreeTypeFont:
     return ImageFont.truetype(str(font_path(bold=bold)), size=size_px)
 
 
-def _text_width_m(text: str, em_m: float, bold: bool) -> float:
-    return float(_measure_font(bold).getlength(text)) / _MEASURE_PX * em_m
+def _font(family: str | None, bold: bool, size_px: int) -> ImageFont.FreeTypeFont:
+    """The board family's font, or DejaVu Sans where no family is named."""
+    if family is None:
+        return _dejavu(bold, size_px)
+    return family_font(get_family(family), size_px)
+
+
+def _text_width_m(text: str, em_m: float, bold: bool, family: str | None) -> float:
+    return float(_font(family, bold, _MEASURE_PX).getlength(text)) / _MEASURE_PX * em_m
 
 
 def _split(rows: Sequence[SignRow]) -> tuple[list[SignRow], list[SignRow]]:
@@ -80,12 +90,23 @@ def _split(rows: Sequence[SignRow]) -> tuple[list[SignRow], list[SignRow]]:
     return header, body
 
 
-def board_size(rows: Sequence[SignRow], *, row_height_m: float, bold: bool = True) -> tuple[float, float]:
-    """(width, height) in metres of a board holding ``rows`` at this row height."""
+def board_size(rows: Sequence[SignRow], *, row_height_m: float, bold: bool = True,
+               family: str | None = None) -> tuple[float, float]:
+    """(width, height) in metres of a board holding ``rows`` at this row height.
+
+    Args:
+        rows: The board's lines.
+        row_height_m: Height of one destination row.
+        bold: Measure DejaVu Sans Bold (else regular); used only when ``family`` is ``None``.
+        family: The board family whose typeface the board is painted in (pass
+            ``style.family``); ``None`` measures DejaVu Sans, and the painter then shrinks any
+            line that would not fit.
+    """
     header, body = _split(rows)
     r = row_height_m
-    widths = [_text_width_m(x.location, _HEADER_EM * r, bold) for x in header]
-    widths += [(_SYMBOL + _GAP) * r + _text_width_m(x.location, _EM * r, bold) for x in body]
+    widths = [_text_width_m(x.location, _HEADER_EM * r, bold, family) for x in header]
+    widths += [(_SYMBOL + _GAP) * r + _text_width_m(x.location, _EM * r, bold, family)
+               for x in body]
     width = 2 * MARGIN * r + max(widths, default=r)
     height = r * (2 * MARGIN + HEADER * len(header) + len(body))
     return width, height
@@ -118,13 +139,30 @@ def _mix(a: Rgb, b: Rgb, t: float) -> Rgb:
     return (r, g, bl)
 
 
-def _fit_font(text: str, em_px: int, max_width_px: float, bold: bool) -> ImageFont.FreeTypeFont:
+def _fit_font(text: str, em_px: int, max_width_px: float, bold: bool,
+              family: str | None = None) -> ImageFont.FreeTypeFont:
     size = max(6, em_px)
-    font = _font(bold, size)
+    font = _font(family, bold, size)
     while size > 6 and font.getlength(text) > max_width_px:
         size -= 1
-        font = _font(bold, size)
+        font = _font(family, bold, size)
     return font
+
+
+def _paste_symbol(image: Image.Image, instr: Instruction, x: float, y: float, size: int,
+                  style: SignStyle) -> None:
+    """The family's held-out symbol, top-left corner at (x, y), optionally on a panel."""
+    fam = get_family(style.family)
+    ink = style.text_rgb
+    if fam.symbol_panel:
+        ImageDraw.Draw(image).rounded_rectangle((x, y, x + size - 1, y + size - 1),
+                                                radius=0.16 * size, fill=style.text_rgb)
+        inner = max(8, round(0.8 * size))
+        x, y, size, ink = x + (size - inner) / 2, y + (size - inner) / 2, inner, style.board_rgb
+    art = draw_sim_symbol(instr, size, style=fam.symbol_style, color=ink,
+                          pictogram=fam.pictogram_style)
+    sym = Image.fromarray(art, "RGBA")
+    image.paste(sym, (round(x), round(y)), sym)
 
 
 def render_sign_texture(sign: SignBoard, style: SignStyle, *, px_per_m: float = 400.0) -> np.ndarray:
@@ -132,7 +170,7 @@ def render_sign_texture(sign: SignBoard, style: SignStyle, *, px_per_m: float = 
 
     Args:
         sign: The board (size, rows, symbol layout).
-        style: Colours and typeface.
+        style: Colours and board family (typeface and symbol artwork).
         px_per_m: Texture resolution.
 
     Returns:
@@ -153,7 +191,8 @@ def render_sign_texture(sign: SignBoard, style: SignStyle, *, px_per_m: float = 
         draw.rectangle((0, 0, w_px, band_bottom + 0.1 * r), fill=style.header_rgb)
         ink = _contrast(style.header_rgb) if style.header_rgb != style.board_rgb else style.text_rgb
         for row in header:
-            font = _fit_font(row.location, round(_HEADER_EM * r), w_px - 2 * margin, style.bold)
+            font = _fit_font(row.location, round(_HEADER_EM * r), w_px - 2 * margin, style.bold,
+                             style.family)
             draw.text((margin, y + HEADER * r / 2), row.location, font=font, fill=ink, anchor="lm")
             y += HEADER * r
         y += 0.1 * r
@@ -163,11 +202,10 @@ def render_sign_texture(sign: SignBoard, style: SignStyle, *, px_per_m: float = 
         on_right = style.symbol_layout is SymbolLayout.RIGHT or (
             style.symbol_layout is SymbolLayout.BY_DIRECTION and _points_right(row.instruction))
         centre_y = y + r / 2
-        sym = Image.fromarray(draw_symbol(row.instruction, symbol_px, color=style.text_rgb), "RGBA")
         sym_x = w_px - margin - symbol_px if on_right else margin
-        image.paste(sym, (round(sym_x), round(centre_y - symbol_px / 2)), sym)
+        _paste_symbol(image, row.instruction, sym_x, centre_y - symbol_px / 2, symbol_px, style)
         text_room = w_px - 2 * margin - (_SYMBOL + _GAP) * r
-        font = _fit_font(row.location, round(_EM * r), text_room, style.bold)
+        font = _fit_font(row.location, round(_EM * r), text_room, style.bold, style.family)
         if on_right and style.symbol_layout is SymbolLayout.BY_DIRECTION:
             anchor, text_x = "rm", sym_x - _GAP * r
         elif on_right:
