@@ -10,6 +10,11 @@ Modules, bottom to top:
   :mod:`~signscene.sim.props`, :mod:`~signscene.sim.generate`: building a world from a seed
   (:func:`signscene.sim.generate.generate_world`).
 * :mod:`~signscene.sim.signs`, :mod:`~signscene.sim.textures`: sign faces and surface textures.
+* :mod:`~signscene.sim.artwork`, :mod:`~signscene.sim.pictograms`: held-out symbol artwork
+  (arrow styles, pictogram families), drawn independently of :mod:`signscene.symbols`.
+* :mod:`~signscene.sim.board_families`, :mod:`~signscene.sim.place_names`,
+  :mod:`~signscene.sim.boards`: board design families and a standalone board painter
+  (:func:`~signscene.sim.boards.paint_board`, :func:`~signscene.sim.boards.random_board`).
 * :mod:`~signscene.sim.meshbuilder`, :mod:`~signscene.sim.structure_meshes`,
   :mod:`~signscene.sim.meshes`, :mod:`~signscene.sim.instances`: the world as one triangle
   mesh with per-face instance ids (scheme in :mod:`~signscene.sim.instances`).
