@@ -5,14 +5,19 @@ board (:func:`find_board`), warps it to a frontal view when its outline is a cle
 quadrilateral, and runs a parser on it (by default the offline one).
 
 A board is found from its text: around each detected text line, the board colour is the
-median colour of a thin ring outside the line's box, and the board is the connected region
-of that colour (holes filled). Regions that run into the image border are surroundings (a
-wall, a poster's page), not a board, unless every region does, in which case the image is
-taken to be a crop of the board already.
+median colour of a thin ring just outside the line's (tilted) quad, and the line's region is
+the connected area of that colour (holes filled), also with thin bridges cut so a board that
+touches something of its colour comes apart from it. Regions that run into the image border
+are surroundings (a wall, a poster's page), not a board, unless every region does, in which
+case the image is taken to be a crop of the board already. The board is the region with the
+most lines of one size that is close to a quadrilateral, joined with neighbours that keep it
+one (a header band, rows split by rules); its four sides are fitted to the outline.
+:func:`read_photo` returns the board found with the parse.
 """
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,13 +29,30 @@ from signscene.errors import DataError
 from signscene.signs.base import ParseResult, SignParser, check_sign_image
 from signscene.signs.ocr import RapidOcrEngine
 
-__all__ = ["BoardCrop", "find_board", "load_rgb", "parse_sign_image"]
+__all__ = ["BoardCrop", "BoardFind", "PhotoParse", "find_board", "load_rgb", "parse_sign_image", "read_photo"]
 
 _ANALYSIS_MAX_SIDE = 960
 _WHOLE_IMAGE = 0.7
 """A board covering more than this share of the image is taken to be the whole image."""
 _COLOUR_TOLERANCE = 24.0
-"""Largest Lab distance (OpenCV 8-bit units) from the board colour within the board."""
+"""Largest Lab distance (OpenCV 8-bit units) from a line's board colour within the board."""
+_SAME_COLOUR = 8.0
+"""Lines whose ring colours are this close (Lab) share one colour mask."""
+_MAX_QUAD_ERROR = 0.08
+"""Largest 1 - IoU between a board's region and its fitted quadrilateral."""
+_CROP_MARGIN = 0.03
+"""The frontal view extends this share of the board's size past its outline on every side."""
+
+
+class BoardFind(enum.StrEnum):
+    """What :func:`find_board` found."""
+
+    BOARD = "board"
+    """A board outline, rectified to a frontal view."""
+    WHOLE_IMAGE = "whole_image"
+    """The image is taken to be a crop of the board (its region fills or runs out of the image)."""
+    NO_TEXT = "no_text"
+    """No text was detected: there is no sign to read."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -38,55 +60,235 @@ class BoardCrop:
     """Where the board is in the image and its frontal view.
 
     Attributes:
-        image: (h, w, 3) uint8 frontal view of the board (the whole image if no board
-            outline was found, or the board fills most of the image).
-        quad: (4, 2) float corners in the input image (top-left, top-right, bottom-right,
-            bottom-left), or None when the whole image was kept.
+        image: (h, w, 3) uint8 frontal view of the board with a small margin (the whole
+            image unless ``status`` is ``BOARD``).
+        quad: (4, 2) float64 board corners in the input image's pixels (top-left,
+            top-right, bottom-right, bottom-left), or None when the whole image was kept.
+        status: What was found.
+        lines: Text lines detected on the board (all of them when the whole image was kept).
     """
 
     image: np.ndarray
     quad: np.ndarray | None
+    status: BoardFind = BoardFind.WHOLE_IMAGE
+    lines: int = 0
+
+
+@dataclass(slots=True, eq=False)
+class _Region:
+    mask: np.ndarray
+    """(h, w) bool, holes filled."""
+    lines: set[int]
+    """Indices of the lines whose centre lies in it."""
 
 
 def _order_quad(points: np.ndarray) -> np.ndarray:
     """Corners ordered top-left, top-right, bottom-right, bottom-left."""
     pts = np.asarray(points, dtype=np.float64).reshape(4, 2)
-    s, d = pts.sum(axis=1), pts[:, 0] - pts[:, 1]
-    return np.stack([pts[np.argmin(s)], pts[np.argmax(d)], pts[np.argmax(s)], pts[np.argmin(d)]])
+    centre = pts.mean(axis=0)
+    angle = np.arctan2(pts[:, 1] - centre[1], pts[:, 0] - centre[0])
+    pts = pts[np.argsort(angle)]  # clockwise on screen (y down), from the left
+    start = int(np.argmin(pts.sum(axis=1)))
+    return np.roll(pts, -start, axis=0)
 
 
-def _board_mask(lab: np.ndarray, box: tuple[float, float, float, float]) -> np.ndarray | None:
-    """The board-coloured region around one text line, holes filled; None if it reaches the border."""
-    height, width = lab.shape[:2]
-    x0, y0, x1, y1 = box
-    h = max(2.0, y1 - y0)
-    pad = max(2, int(round(0.35 * h)))
-    ox0, oy0 = max(0, int(x0) - pad), max(0, int(y0) - pad)
-    ox1, oy1 = min(width, int(np.ceil(x1)) + pad), min(height, int(np.ceil(y1)) + pad)
-    ring = np.ones((oy1 - oy0, ox1 - ox0), bool)
-    ring[max(0, int(y0) - oy0) : max(0, int(np.ceil(y1)) - oy0), max(0, int(x0) - ox0) : max(0, int(np.ceil(x1)) - ox0)] = False
-    samples = lab[oy0:oy1, ox0:ox1][ring]
-    if len(samples) < 8:
+def _line_height(quad: np.ndarray) -> float:
+    """Height of a detected line's quad (mean of its left and right sides), pixels."""
+    return max(1.0, float(np.linalg.norm(quad[3] - quad[0]) + np.linalg.norm(quad[2] - quad[1])) / 2)
+
+
+def _ring(shape: tuple[int, int], quad: np.ndarray) -> tuple[slice, slice, np.ndarray] | None:
+    """Window around a line and the mask of a thin ring just outside its (tilted) quad."""
+    height, width = shape
+    q = np.asarray(quad, np.float64)
+    along = q[1] - q[0]
+    down = q[3] - q[0]
+    along /= max(1e-6, float(np.linalg.norm(along)))
+    down /= max(1e-6, float(np.linalg.norm(down)))
+    pad = max(2.0, 0.35 * _line_height(q))
+    outer = q + pad * np.stack([-along - down, along - down, along + down, -along + down])
+    ox0, oy0 = max(0, int(np.floor(outer[:, 0].min()))), max(0, int(np.floor(outer[:, 1].min())))
+    ox1, oy1 = min(width, int(np.ceil(outer[:, 0].max())) + 1), min(height, int(np.ceil(outer[:, 1].max())) + 1)
+    if ox1 <= ox0 or oy1 <= oy0:
         return None
-    board = np.median(samples, axis=0)
-    near = (np.linalg.norm(lab - board, axis=2) < _COLOUR_TOLERANCE).astype(np.uint8)
-    count, labels = cv2.connectedComponents(near, connectivity=4)
-    ring_labels = labels[oy0:oy1, ox0:ox1][ring]
-    ring_labels = ring_labels[ring_labels > 0]
-    if len(ring_labels) == 0:
-        return None
-    region = labels == np.bincount(ring_labels).argmax()
-    ys, xs = np.nonzero(region)
-    if ys.min() == 0 or xs.min() == 0 or ys.max() == height - 1 or xs.max() == width - 1:
-        return None
-    filled = np.zeros((height, width), np.uint8)
+    ring = np.zeros((oy1 - oy0, ox1 - ox0), np.uint8)
+    origin = np.array([ox0, oy0])
+    cv2.fillPoly(ring, [np.round(outer - origin).astype(np.int32)], 1)
+    cv2.fillPoly(ring, [np.round(q - origin).astype(np.int32)], 0)
+    return slice(oy0, oy1), slice(ox0, ox1), ring.astype(bool)
+
+
+def _filled(region: np.ndarray) -> np.ndarray:
+    filled = np.zeros(region.shape, np.uint8)
     contours, _ = cv2.findContours(region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
     return filled.astype(bool)
 
 
+def _regions(lab: np.ndarray, quads: list[np.ndarray], opening_px: int) -> tuple[list[_Region], int]:
+    """Board-coloured regions around the lines, and how many lines' regions ran into the border.
+
+    Lines with about the same ring colour share one thresholded mask, so the cost grows with
+    the number of colours, not of lines; under uneven light, lines across a board each find
+    their own part of it and the parts are joined later. An opening of ``opening_px`` cuts
+    thin bridges of the same colour between the board and its surroundings (0: none).
+    """
+    opening = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (opening_px, opening_px)) if opening_px > 1 else None
+    height, width = lab.shape[:2]
+    seeds: list[tuple[int, np.ndarray, tuple[slice, slice, np.ndarray]]] = []
+    for k, quad in enumerate(quads):
+        ring = _ring((height, width), quad)
+        if ring is None:
+            continue
+        samples = lab[ring[0], ring[1]][ring[2]]
+        if len(samples) >= 8:
+            seeds.append((k, np.median(samples, axis=0), ring))
+    clusters: list[tuple[np.ndarray, list[tuple[int, tuple[slice, slice, np.ndarray]]]]] = []
+    for k, colour, ring in seeds:
+        for centre, members in clusters:
+            if np.linalg.norm(colour - centre) < _SAME_COLOUR:
+                members.append((k, ring))
+                break
+        else:
+            clusters.append((colour, [(k, ring)]))
+    found: dict[tuple[int, int], np.ndarray] = {}
+    at_border = 0
+    for c, (colour, members) in enumerate(clusters):
+        near = (np.linalg.norm(lab - colour, axis=2) < _COLOUR_TOLERANCE).astype(np.uint8)
+        if opening is not None:
+            near = cv2.morphologyEx(near, cv2.MORPH_OPEN, opening)
+        _, labels, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=4)
+        for _, (ys, xs, ring) in members:
+            ring_labels = labels[ys, xs][ring]
+            ring_labels = ring_labels[ring_labels > 0]
+            if len(ring_labels) == 0:
+                continue
+            label = int(np.bincount(ring_labels).argmax())
+            x, y, w, h = stats[label, :4]
+            if x == 0 or y == 0 or x + w == width or y + h == height:
+                at_border += 1
+            elif (c, label) not in found:
+                found[(c, label)] = _filled(labels == label)
+    centres = [np.asarray(q, np.float64).mean(axis=0) for q in quads]
+    regions: list[_Region] = []
+    for mask in found.values():
+        for other in regions:  # two colours of one board give nearly the same region
+            inter = np.count_nonzero(mask & other.mask)
+            if inter > 0.5 * min(np.count_nonzero(mask), np.count_nonzero(other.mask)):
+                other.mask |= mask
+                break
+        else:
+            regions.append(_Region(mask=mask, lines=set()))
+    for region in regions:
+        region.lines = {k for k, (cx, cy) in enumerate(centres) if region.mask[min(height - 1, int(cy)), min(width - 1, int(cx))]}
+    return [r for r in regions if r.lines], at_border
+
+
+def _closed(mask: np.ndarray, k: int) -> np.ndarray:
+    kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (k, k))
+    return cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
+
+
+def _quad_error(mask: np.ndarray) -> float:
+    """1 - IoU of a region and the quadrilateral fitted to it (0: a perfect warped rectangle)."""
+    quad = np.round(_fit_quad(mask) - 0.5 + 0.5).astype(np.int32)
+    poly = np.zeros(mask.shape, np.uint8)
+    cv2.fillPoly(poly, [quad], 1)
+    poly = poly.astype(bool)
+    union = np.count_nonzero(poly | mask)
+    return 1.0 - np.count_nonzero(poly & mask) / max(1, union)
+
+
+def _sign_score(region: _Region, heights: np.ndarray) -> tuple[int, int]:
+    """Lines of about the same height (a sign sets its rows in one or two sizes), then area."""
+    h = heights[sorted(region.lines)]
+    typical = float(np.median(h))
+    return int(np.count_nonzero(np.abs(h / typical - 1.0) <= 0.3)), int(np.count_nonzero(region.mask))
+
+
+def _board_mask(regions: list[_Region], heights: np.ndarray, k: int) -> tuple[np.ndarray, set[int]] | None:
+    """The most sign-like region, joined with neighbours that keep it a quadrilateral (a
+    header band of another colour, rows split by rules)."""
+    if not regions:
+        return None
+    quad_like = [r for r in regions if _quad_error(r.mask) <= _MAX_QUAD_ERROR] or regions
+    order = sorted(quad_like, key=lambda r: _sign_score(r, heights), reverse=True)
+    board, lines = order[0].mask.copy(), set(order[0].lines)
+    error = _quad_error(_closed(board, k))
+    rest = [r for r in regions if r is not order[0]]
+    grown = True
+    while grown and rest:
+        grown = False
+        for region in rest:
+            union = _closed(board | region.mask, k)
+            union_error = _quad_error(union)
+            if union_error <= max(_MAX_QUAD_ERROR / 2, error + 0.01):
+                board, lines, error = board | region.mask, lines | region.lines, union_error
+                rest.remove(region)
+                grown = True
+                break
+    return _closed(board, k), lines
+
+
+def _fit_quad(mask: np.ndarray) -> np.ndarray:
+    """(4, 2) corners of a convex region: a 4-gon from its hull, each side refit to the outline."""
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    contour = max(contours, key=cv2.contourArea)
+    hull = cv2.convexHull(contour)
+    perimeter = cv2.arcLength(hull, True)
+    approx = None
+    for eps in (0.01, 0.02, 0.03, 0.05, 0.08):
+        candidate = cv2.approxPolyDP(hull, eps * perimeter, True)
+        if len(candidate) == 4:
+            approx = candidate.reshape(4, 2)
+            break
+        if len(candidate) < 4:
+            break
+    if approx is None:
+        approx = cv2.boxPoints(cv2.minAreaRect(hull))
+    quad = _order_quad(approx)
+    points = contour.reshape(-1, 2).astype(np.float64)
+    sides = []
+    for a, b in zip(quad, np.roll(quad, -1, axis=0), strict=True):
+        d = b - a
+        length = float(np.linalg.norm(d))
+        if length < 4:
+            return quad
+        u = d / length
+        t = (points - a) @ u
+        off = (points - a) @ np.array([-u[1], u[0]])
+        near = (np.abs(off) < max(2.0, 0.02 * length)) & (t > 0.1 * length) & (t < 0.9 * length)
+        if np.count_nonzero(near) < 5:
+            sides.append((a, u))
+            continue
+        vx, vy, x0, y0 = cv2.fitLine(points[near].astype(np.float32), cv2.DIST_HUBER, 0, 0.01, 0.01).ravel()
+        sides.append((np.array([x0, y0], np.float64), np.array([vx, vy], np.float64)))
+    corners = []
+    for i, (p2, u2) in enumerate(sides):
+        p1, u1 = sides[i - 1]
+        m = np.array([u1, -u2]).T
+        if abs(np.linalg.det(m)) < 1e-6:
+            return quad
+        s = np.linalg.solve(m, p2 - p1)
+        corners.append(p1 + s[0] * u1)
+    refined = np.array(corners, np.float64)
+    # The outline runs along the boundary pixels' centres, half a pixel inside the edge.
+    centre = refined.mean(axis=0)
+    if np.abs(refined - quad).max() > 0.1 * max(mask.shape):
+        refined = quad
+    return refined + (refined - centre) / np.maximum(1.0, np.linalg.norm(refined - centre, axis=1, keepdims=True)) * 0.5 * np.sqrt(2)
+
+
 def find_board(image: np.ndarray, *, ocr: RapidOcrEngine | None = None) -> BoardCrop:
     """Find the one sign board in a photo and return its frontal view.
+
+    Text lines are detected; around each, the board colour is the median of a thin ring
+    outside the line's box, and the line's region is the connected area of that colour
+    (holes filled). Regions running into the image border are surroundings, unless every
+    line's region does (the image is a crop of the board). The board is the region holding
+    the most lines, joined with the regions next to it that keep it convex (a header band of
+    another colour, rows split by rules); its outline is fitted with four straight sides
+    and warped to a frontal view.
 
     Args:
         image: (H, W, 3) uint8 RGB photo or crop.
@@ -94,49 +296,48 @@ def find_board(image: np.ndarray, *, ocr: RapidOcrEngine | None = None) -> Board
 
     Returns:
         The board crop; the whole image when no board outline stands out (a frontal crop).
+
+    Example:
+        >>> find_board(np.full((64, 64, 3), 255, np.uint8)).status
+        <BoardFind.NO_TEXT: 'no_text'>
     """
     image = check_sign_image(image)
+    height, width = image.shape[:2]
+    if int(image.max()) == int(image.min()):
+        return BoardCrop(image=image, quad=None, status=BoardFind.NO_TEXT)
     engine = ocr if ocr is not None else RapidOcrEngine(det_max_side=_ANALYSIS_MAX_SIDE)
-    scale = min(1.0, _ANALYSIS_MAX_SIDE / max(image.shape[:2]))
+    scale = min(1.0, _ANALYSIS_MAX_SIDE / max(height, width))
     small = image
     if scale < 1.0:
-        small = cv2.resize(image, (round(image.shape[1] * scale), round(image.shape[0] * scale)), interpolation=cv2.INTER_AREA)
+        small = cv2.resize(image, (round(width * scale), round(height * scale)), interpolation=cv2.INTER_AREA)
     lines = engine.detect(small)
     if not lines:
-        return BoardCrop(image=image, quad=None)
+        return BoardCrop(image=image, quad=None, status=BoardFind.NO_TEXT)
+    whole = BoardCrop(image=image, quad=None, status=BoardFind.WHOLE_IMAGE, lines=len(lines))
     lab = cv2.cvtColor(cv2.medianBlur(small, 3), cv2.COLOR_RGB2Lab).astype(np.float32)
-    union = np.zeros(small.shape[:2], bool)
-    for line in lines:
-        mask = _board_mask(lab, line.box_xyxy)
-        if mask is not None:
-            union |= mask
-    if not union.any():
-        return BoardCrop(image=image, quad=None)
-    h = float(np.median([line.box_xyxy[3] - line.box_xyxy[1] for line in lines]))
-    k = max(3, int(round(0.6 * h)) | 1)
-    closed = cv2.morphologyEx(union.astype(np.uint8), cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
-    contours, _ = cv2.findContours(closed, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    contour = max(contours, key=cv2.contourArea)
-    hull = cv2.convexHull(contour)
-    approx = cv2.approxPolyDP(hull, 0.02 * cv2.arcLength(hull, True), True)
-    if len(approx) == 4:
-        quad = _order_quad(approx.reshape(4, 2))
-    else:
-        quad = _order_quad(cv2.boxPoints(cv2.minAreaRect(hull)))
-    quad = (quad + 0.5) / scale - 0.5
-    height, width = image.shape[:2]
+    quads = [line.quad for line in lines]
+    heights = np.array([_line_height(q) for q in quads])
+    h = float(np.median(heights))
+    # Without an opening the board's region keeps the thin strips between rows; with one,
+    # a board that touches something of its colour comes apart from it.
+    regions = _regions(lab, quads, 0)[0] + _regions(lab, quads, max(3, int(round(0.25 * h)) | 1))[0]
+    found = _board_mask(regions, heights, max(3, int(round(0.6 * h)) | 1))
+    if found is None:
+        return whole
+    mask, on_board = found
+    quad = (_fit_quad(mask) + 0.5) / scale - 0.5
     if cv2.contourArea(quad.astype(np.float32)) > _WHOLE_IMAGE * width * height:
-        return BoardCrop(image=image, quad=None)  # the image is a crop of the board already
-    centre = quad.mean(axis=0)
-    quad = centre + (quad - centre) * 1.03
-    quad = np.clip(quad, [-0.5, -0.5], [width - 0.5, height - 0.5])
+        return whole
     top, bottom = np.linalg.norm(quad[1] - quad[0]), np.linalg.norm(quad[2] - quad[3])
     left, right = np.linalg.norm(quad[3] - quad[0]), np.linalg.norm(quad[2] - quad[1])
-    out_w, out_h = max(8, int(round((top + bottom) / 2))), max(8, int(round((left + right) / 2)))
-    target = np.array([[0, 0], [out_w - 1, 0], [out_w - 1, out_h - 1], [0, out_h - 1]], np.float32)
+    board_w, board_h = max(8.0, (top + bottom) / 2), max(8.0, (left + right) / 2)
+    mx, my = _CROP_MARGIN * board_w, _CROP_MARGIN * board_h
+    out_w, out_h = int(round(board_w + 2 * mx)), int(round(board_h + 2 * my))
+    # Board corners (pixel edges) land mx, my inside the crop's edges.
+    target = np.array([[mx, my], [mx + board_w, my], [mx + board_w, my + board_h], [mx, my + board_h]], np.float32) - 0.5
     warp = cv2.getPerspectiveTransform(quad.astype(np.float32), target)
     frontal = cv2.warpPerspective(image, warp, (out_w, out_h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    return BoardCrop(image=frontal, quad=quad)
+    return BoardCrop(image=frontal, quad=quad, status=BoardFind.BOARD, lines=len(on_board))
 
 
 def load_rgb(path: str | Path) -> np.ndarray:
@@ -154,6 +355,35 @@ def load_rgb(path: str | Path) -> np.ndarray:
         raise DataError(f"cannot read the image ({exc})", path=path) from exc
 
 
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class PhotoParse:
+    """A parse of a photo and where its board was found.
+
+    Attributes:
+        board: The board found (its frontal view is what was parsed).
+        result: The parse.
+    """
+
+    board: BoardCrop
+    result: ParseResult
+
+
+def read_photo(image: np.ndarray, parser: SignParser, *, find: bool = True) -> PhotoParse:
+    """Find the board in an (H, W, 3) uint8 RGB image and parse it (see :func:`parse_sign_image`).
+
+    A photo with no text gives no cues and one failure saying so; the parser is not run.
+    """
+    image = check_sign_image(image)
+    if not find:
+        return PhotoParse(board=BoardCrop(image=image, quad=None), result=parser.parse(image))
+    ocr = getattr(parser, "ocr", None)
+    board = find_board(image, ocr=ocr if isinstance(ocr, RapidOcrEngine) else None)
+    if board.status is BoardFind.NO_TEXT:
+        failure = "no text found in the image: no sign board to read"
+        return PhotoParse(board=board, result=ParseResult(cues=(), failures=(failure,), parser=parser.name))
+    return PhotoParse(board=board, result=parser.parse(board.image))
+
+
 def parse_sign_image(
     image: np.ndarray | str | Path, parser: SignParser | None = None, *, find: bool = True
 ) -> ParseResult:
@@ -162,7 +392,8 @@ def parse_sign_image(
     This is what ``signscene parse IMAGE`` runs. The board is located first (see
     :func:`find_board`; ``find=False`` parses the image as it is). The result's cues are
     the sign's (location, instruction) pairs in reading order; ``failures`` says what could
-    not be read; ``to_json_dict()`` gives the CLI's JSON.
+    not be read (an image without text gives no cues and says so); ``to_json_dict()`` gives
+    the CLI's JSON.
 
     Args:
         image: (H, W, 3) uint8 RGB, or the path of an image file.
@@ -174,8 +405,9 @@ def parse_sign_image(
 
     Example:
         >>> import numpy as np
-        >>> parse_sign_image(np.full((64, 64, 3), 255, np.uint8)).cues
-        ()
+        >>> result = parse_sign_image(np.full((64, 64, 3), 255, np.uint8))
+        >>> result.cues, result.failures
+        ((), ('no text found in the image: no sign board to read',))
     """
     if isinstance(image, str | Path):
         image = load_rgb(image)
@@ -184,6 +416,4 @@ def parse_sign_image(
         from signscene.signs.offline import OfflineSignParser
 
         parser = OfflineSignParser()
-    ocr = getattr(parser, "ocr", None)
-    crop = find_board(image, ocr=ocr if isinstance(ocr, RapidOcrEngine) else None).image if find else image
-    return parser.parse(crop)
+    return read_photo(image, parser, find=find).result
