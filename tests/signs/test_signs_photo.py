@@ -44,16 +44,22 @@ def test_finds_and_rectifies_the_board(ocr: RapidOcrEngine, seed: int, family: s
     assert abs((cw / ch) / (bw / bh) - 1.0) < 0.2
 
 
-def test_the_frontal_view_maps_the_quad_inside_a_margin(ocr: RapidOcrEngine) -> None:
-    _, photo = _photo(2, "mrt_grey", BoardLayoutKind.HEADER)
+def test_the_frontal_view_shows_the_board(ocr: RapidOcrEngine) -> None:
+    board, photo = _photo(3, "outdoor_brown", BoardLayoutKind.GROUPED)
     crop = find_board(photo.image, ocr=ocr)
-    assert crop.quad is not None
     h, w = crop.image.shape[:2]
-    # Board colour at the crop's centre, the board's margin just inside its outline.
-    inner = cv2.perspectiveTransform(crop.quad[None].astype(np.float32), cv2.getPerspectiveTransform(
-        crop.quad.astype(np.float32),
-        np.array([[0, 0], [w, 0], [w, h], [0, h]], np.float32)))[0]
-    assert inner.min() >= -1 and (inner[:, 0].max() <= w + 1) and (inner[:, 1].max() <= h + 1)
+    # The board fills the crop but for a margin of 3% of its size on every side.
+    mx, my = round(w * 0.03 / 1.06), round(h * 0.03 / 1.06)
+    inner = cv2.cvtColor(crop.image[my : h - my, mx : w - mx], cv2.COLOR_RGB2GRAY).astype(np.float64)
+    bh, bw = board.image.shape[:2]
+    inner = cv2.resize(inner, (bw, bh), interpolation=cv2.INTER_AREA)
+    truth = cv2.cvtColor(board.image, cv2.COLOR_RGB2GRAY).astype(np.float64)
+    truth = cv2.GaussianBlur(truth, (0, 0), 2.0)
+    inner = cv2.GaussianBlur(inner, (0, 0), 2.0)
+    correlation = np.corrcoef(inner.ravel(), truth.ravel())[0, 1]
+    flipped = np.corrcoef(inner[::-1].ravel(), truth.ravel())[0, 1]
+    # Uneven light and blur lower it; a crop of the wrong thing or upside down is near 0.
+    assert correlation > 0.6 and flipped < correlation - 0.4, (correlation, flipped)
 
 
 def test_a_frontal_crop_is_kept_whole(ocr: RapidOcrEngine) -> None:
