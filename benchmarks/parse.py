@@ -1,30 +1,45 @@
-"""Sign parsing accuracy and speed of the offline parser on simulated signs.
+"""Sign parsing accuracy and speed of the offline parser on boards it was not built from.
 
-Signs are the simulator's boards (``signscene.sim.signs.render_sign_texture``: every
-environment style, random destinations from its vocabulary, random distinct symbols, a
-"you are here" header on about half of them). Each is seen by a pinhole camera
-(``--width`` x ``--height``, ``--hfov-deg``) and painted into the frame with the known
-geometry (:func:`signscene.signs.synthetic.paint_board`), blurred and noised, then
-rectified back with the board pose perturbed by ``--pose-noise-m`` / ``--pose-noise-deg``
-(a fused pose is never exact) and parsed:
+Boards come from the simulator's standalone painter (:func:`signscene.sim.boards.random_board`:
+12 design families, 6 layouts, invented names). The parser's classifier was built from
+``signscene.symbols.draw_symbol`` art and ``signscene.signs.symbol_art``; the simulator's
+families draw held-out art (:mod:`signscene.sim.artwork`), split by symbol style:
 
-* ``head_on``: one view within 5 degrees of head-on;
-* ``oblique45``: one view rotated 45 degrees about the board's vertical axis;
-* ``merged``: ``--views`` views at random angles in [-50, 50] degrees and random distances,
-  parsed one by one and merged (:func:`signscene.signs.merge.merge_parses`);
-  ``single_view_accuracy`` is the mean over the same views parsed alone.
+* **dev** families (styles chevron_line, disc, outline): failures there may be looked at;
+* **test** families (every other style): nobody tunes on them;
+* **seen**: the same painter, every family, with the symbols drawn by ``draw_symbol`` (the
+  training pool's reference art): the control.
 
-Accuracies are cue recall: the share of true (location, instruction) pairs read right
-(location matched as in :func:`signscene.signs.metrics.score_sign`); ``*_precision`` is the
-share of parsed cues that are right. ``parse_success_*`` is
-the paper's table 2 criterion for one random destination per sign, for our parser and the
-offline analogues of the Agrawal and ReasonNav baselines. ``seconds_per_sign`` is the mean
-parse time of one rectified view on one core (onnxruntime and OpenMP limited to 1 thread).
+Measures (one JSON object):
+
+* ``seen_family_accuracy``, ``held_out_family_accuracy`` (test), ``held_out_dev_family_accuracy``:
+  frontal crops (row height 48 px), parsed with ``OfflineSignParser().parse``;
+* ``held_out_photo_accuracy``: whole 960x720 photos of test-family boards
+  (:func:`signscene.sim.photos.random_photo`: clutter, up to 30 degrees off-axis, uneven
+  light, blur, noise, JPEG) parsed as ``signscene parse PHOTO`` does
+  (:func:`signscene.signs.photo.read_photo`); ``held_out_photo_found`` is the share of photos
+  where the board found overlaps the true one by IoU >= 0.8, ``held_out_photo_rectified``
+  where every corner is within 2% of the board's diagonal;
+* ``head_on`` / ``oblique45`` / ``merged`` (and the table 2 ``parse_success_*`` for ours
+  and the offline Agrawal / ReasonNav baselines): test-family boards seen by a pinhole camera
+  in 3D, rectified with a perturbed pose and parsed (one view head-on, one at 45 degrees,
+  ``--views`` random views merged);
+* ``seconds_per_sign``: mean wall time to find and parse one 960x720 photo on one core
+  (``cpu_seconds_per_sign``: its process CPU time, the same on an idle core and steadier on
+  a shared machine).
+
+Accuracy is cue recall: the share of true (location, instruction) pairs read right,
+locations matched as in :func:`signscene.signs.metrics.score_sign`; precision is the share of
+parsed cues that are right. ``per_layout`` (test families) and ``per_family`` (test and dev)
+are frontal-crop accuracies.
 
 Usage:
-    python benchmarks/parse.py [--signs 40] [--seed 0]
+    python benchmarks/parse.py [--signs 30] [--seed 0] [--quick] [--jobs 1]
 
-Prints one JSON object.
+The default (30 signs per set, 15 boards in 3D) used 4 minutes of CPU (9.6 minutes wall on
+a shared, loaded 2-core machine).
+Every sign is drawn from its own generator (seed, set, index), so results do not depend on
+``--jobs``.
 """
 
 from __future__ import annotations
@@ -39,226 +54,240 @@ import json  # noqa: E402
 import math  # noqa: E402
 import time  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
+from typing import Any  # noqa: E402
 
 import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
 from signscene.geometry import se3  # noqa: E402
 from signscene.instructions import Instruction  # noqa: E402
+from signscene.parallel import ordered_map  # noqa: E402
 from signscene.signs import (  # noqa: E402
     AGRAWAL_VOCABULARY,
     REASONNAV_VOCABULARY,
     OfflineSignParser,
-    ParseResult,
     merge_parses,
     parse_success,
     project_cues,
     rectify_view,
     score_sign,
 )
+from signscene.signs.photo import read_photo  # noqa: E402
 from signscene.signs.synthetic import camera_viewing, degrade, paint_board  # noqa: E402
+from signscene.sim.board_families import FAMILIES, BoardFamily  # noqa: E402
+from signscene.sim.boards import PaintedBoard, random_board  # noqa: E402
+from signscene.sim.photos import random_photo  # noqa: E402
 from signscene.types import Cue, Intrinsics  # noqa: E402
 
 cv2.setNumThreads(1)
 
-_ARROWS = [
-    Instruction.FORWARD, Instruction.BACKWARDS, Instruction.LEFT, Instruction.RIGHT,
-    Instruction.FORWARD_LEFT, Instruction.FORWARD_RIGHT, Instruction.BACKWARDS_LEFT,
-    Instruction.BACKWARDS_RIGHT, Instruction.FORWARD_THEN_LEFT, Instruction.FORWARD_THEN_RIGHT,
-    Instruction.LEFT_THEN_FORWARD, Instruction.RIGHT_THEN_FORWARD, Instruction.U_TURN,
-]
-_UP = [Instruction.UP_STAIRS, Instruction.UP_ESCALATOR]
-_DOWN = [Instruction.DOWN_STAIRS, Instruction.DOWN_ESCALATOR]
-_LEVEL = [Instruction.STAIRS, Instruction.ESCALATOR, Instruction.LIFT]
+DEV_STYLES = frozenset({"chevron_line", "disc", "outline"})
+DEV_FAMILIES = tuple(f for f in FAMILIES if f.symbol_style in DEV_STYLES)
+TEST_FAMILIES = tuple(f for f in FAMILIES if f.symbol_style not in DEV_STYLES)
+_SETS = ("seen", "test", "dev", "photo", "views")
+_PX_PER_M = 400.0
+"""Board texture pixels per metre in 3D (row height 48 px = 0.12 m)."""
+_CAMERA = dict(width=960, height=720, hfov_deg=63.0, distance_m=(2.0, 4.0), pose_noise_m=0.01, pose_noise_deg=1.0)
 
 
-@dataclass
-class SimSign:
-    texture: np.ndarray
-    size_m: tuple[float, float]
-    truth: tuple[Cue, ...]
+def seen_art(instr: Instruction, size: int, rgb: tuple[int, int, int]) -> np.ndarray:
+    """The training pool's reference art (``signscene.symbols.draw_symbol``), RGBA."""
+    from signscene.symbols import draw_symbol
+
+    return draw_symbol(instr, size, color=rgb)
 
 
-def make_sign(rng: np.random.Generator, px_per_m: float = 400.0) -> SimSign:
-    """A random simulator board (content drawn as the simulator's vocabularies allow)."""
-    from signscene.sim.envs import EnvType, Mount, env_spec
-    from signscene.sim.signs import board_size, render_sign_texture
-    from signscene.sim.world import SignBoard, SignRow
-
-    env = env_spec(list(EnvType)[rng.integers(len(EnvType))])
-    vocab = env.vocabulary
-    style = env.look.sign
-    names: set[str] = set()
-
-    def pick(pool: tuple[str, ...], prefix: str = "") -> str:
-        for _ in range(50):
-            name = prefix + pool[rng.integers(len(pool))]
-            if name not in names:
-                names.add(name)
-                return name
-        raise RuntimeError("vocabulary exhausted")
-
-    rows = []
-    if rng.random() < 0.5:
-        rows.append(SignRow(location=pick(vocab.locational), instruction=Instruction.LOCATIONAL, branch_id=None))
-    count = int(rng.integers(2, 6))
-    pool = _ARROWS * 3 + _UP + _DOWN + _LEVEL + [Instruction.TRAVELATOR]
-    chosen: list[Instruction] = []
-    while len(chosen) < count:
-        instr = pool[rng.integers(len(pool))]
-        if instr not in chosen:
-            chosen.append(instr)
-    for k, instr in enumerate(chosen):
-        if instr in _UP:
-            name = pick(vocab.upper, vocab.upper_prefix if rng.random() < 0.3 else "")
-        elif instr in _DOWN:
-            name = pick(vocab.lower, vocab.lower_prefix if rng.random() < 0.3 else "")
-        elif instr is Instruction.TRAVELATOR:
-            name = pick(vocab.far)
-        else:
-            name = pick(vocab.destinations)
-        rows.append(SignRow(location=name, instruction=instr, branch_id=k))
-    width, height = board_size(rows, row_height_m=style.row_height_m, bold=style.bold)
-    board = SignBoard(
-        id=0, mount=Mount.WALL, world_from_sign=np.eye(4), width_m=width, height_m=height, thickness_m=0.04,
-        rows=tuple(rows), reader_branch_id=0, symbol_layout=style.symbol_layout,
-    )
-    texture = render_sign_texture(board, style, px_per_m=px_per_m)
-    return SimSign(texture=texture, size_m=(width, height), truth=tuple(Cue(location=r.location, instruction=r.instruction) for r in rows))
+@dataclass(frozen=True, slots=True)
+class _Item:
+    kind: str
+    seed: int
+    index: int
+    views: int
 
 
-def _background(rng: np.random.Generator, k: Intrinsics) -> np.ndarray:
-    small = rng.integers(40, 220, (6, 8, 3)).astype(np.uint8)
-    base = cv2.resize(small, (k.width, k.height), interpolation=cv2.INTER_CUBIC).astype(np.float32)
-    base += rng.normal(0, 12, base.shape).astype(np.float32)
-    return np.clip(base, 0, 255).astype(np.uint8)
+_PARSER: OfflineSignParser | None = None
 
 
-def _perturbed(world_from_sign: np.ndarray, rng: np.random.Generator, noise_m: float, noise_deg: float) -> np.ndarray:
-    axis = rng.normal(size=3)
-    axis /= np.linalg.norm(axis)
-    rotation, _ = cv2.Rodrigues(axis * math.radians(noise_deg) * rng.normal())
-    return world_from_sign @ se3(rotation, rng.normal(0, noise_m, 3))
+def _parser() -> OfflineSignParser:
+    global _PARSER
+    if _PARSER is None:
+        _PARSER = OfflineSignParser()
+        # Builds the OCR engine and classifier outside the timing.
+        warm = random_board(np.random.default_rng(12345), family=TEST_FAMILIES[0])
+        read_photo(random_photo(np.random.default_rng(12345), warm).image, _PARSER)
+    return _PARSER
 
 
-def view(sign: SimSign, rng: np.random.Generator, k: Intrinsics, *, angle_deg: float, distance_m: float, args: argparse.Namespace) -> tuple[np.ndarray, float]:
-    """Rectified image of one synthetic view, and the view's rank score (larger is better)."""
-    world_from_sign = np.eye(4)
-    camera = camera_viewing(world_from_sign, angle_deg=angle_deg, distance_m=distance_m, height_offset_m=float(rng.uniform(-0.6, 0.2)))
-    frame = paint_board(_background(rng, k), sign.texture, k, camera, world_from_sign, sign.size_m)
-    frame = degrade(frame, rng, blur_px=float(rng.uniform(0.3, 0.9)), noise=float(rng.uniform(1.5, 4.0)))
-    estimate = _perturbed(world_from_sign, rng, args.pose_noise_m, args.pose_noise_deg)
-    rect = rectify_view(frame, k, camera, estimate, sign.size_m, px_per_m=200.0)
-    return rect.image, math.cos(math.radians(angle_deg)) / distance_m
+def _board(rng: np.random.Generator, families: tuple[BoardFamily, ...], **kwargs: Any) -> PaintedBoard:
+    return random_board(rng, family=families[int(rng.integers(len(families)))], **kwargs)
+
+
+def _score(cues: tuple[Cue, ...], truth: tuple[Cue, ...]) -> list[int]:
+    s = score_sign(cues, truth)
+    return [s.correct, s.truth, s.predicted]
+
+
+def _iou(a: np.ndarray, b: np.ndarray, shape: tuple[int, int]) -> float:
+    ma, mb = np.zeros(shape, np.uint8), np.zeros(shape, np.uint8)
+    cv2.fillPoly(ma, [np.round(a * 4).astype(np.int32)], 1, shift=2)
+    cv2.fillPoly(mb, [np.round(b * 4).astype(np.int32)], 1, shift=2)
+    return float(np.count_nonzero(ma & mb)) / max(1, np.count_nonzero(ma | mb))
+
+
+def _views(rng: np.random.Generator, board: PaintedBoard, views: int) -> dict[str, Any]:
+    """Head-on, 45 degrees and merged random views of one board in 3D."""
+    width, height, hfov = _CAMERA["width"], _CAMERA["height"], _CAMERA["hfov_deg"]
+    fx = width / 2 / math.tan(math.radians(hfov) / 2)
+    k = Intrinsics(fx=fx, fy=fx, cx=(width - 1) / 2, cy=(height - 1) / 2, width=width, height=height)
+    size_m = (board.image.shape[1] / _PX_PER_M, board.image.shape[0] / _PX_PER_M)
+    parser = _parser()
+
+    def view(angle_deg: float) -> tuple[np.ndarray, float]:
+        distance = float(rng.uniform(*_CAMERA["distance_m"])) * max(1.0, size_m[1] / 1.2)
+        camera = camera_viewing(np.eye(4), angle_deg=angle_deg, distance_m=distance, height_offset_m=float(rng.uniform(-0.6, 0.2)))
+        small = rng.integers(40, 220, (6, 8, 3)).astype(np.uint8)
+        background = cv2.resize(small, (width, height), interpolation=cv2.INTER_CUBIC)
+        frame = paint_board(background, board.image, k, camera, np.eye(4), size_m)
+        frame = degrade(frame, rng, blur_px=float(rng.uniform(0.3, 0.9)), noise=float(rng.uniform(1.5, 4.0)))
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        rotation, _ = cv2.Rodrigues(axis * math.radians(_CAMERA["pose_noise_deg"]) * rng.normal())
+        estimate = se3(rotation, rng.normal(0, _CAMERA["pose_noise_m"], 3))
+        rect = rectify_view(frame, k, camera, estimate, size_m, px_per_m=200.0)
+        return rect.image, math.cos(math.radians(angle_deg)) / distance
+
+    truth = board.cues
+    head_on = parser.parse(view(float(rng.uniform(-5, 5)))[0]).cues
+    oblique = parser.parse(view(45.0 * (1 if rng.random() < 0.5 else -1))[0]).cues
+    parses, ranks, single = [], [], [0, 0, 0]
+    for _ in range(views):
+        image, rank = view(float(rng.uniform(-50, 50)))
+        result = parser.parse(image)
+        parses.append(result)
+        ranks.append(-rank)
+        single = [a + b for a, b in zip(single, _score(result.cues, truth), strict=True)]
+    merged = merge_parses(parses, ranks)
+    destinations = [c for c in truth if c.instruction is not Instruction.LOCATIONAL]
+    goal = destinations[int(rng.integers(len(destinations)))]
+    best = parses[int(np.argmin(ranks))].cues
+    return {
+        "head_on": _score(head_on, truth), "oblique45": _score(oblique, truth), "single": single,
+        "merged": _score(merged, truth),
+        "success": {
+            "ours": parse_success(merged, goal.location, goal.instruction),
+            "ours_single": parse_success(best, goal.location, goal.instruction),
+            "agrawal": parse_success(project_cues(best, AGRAWAL_VOCABULARY), goal.location, goal.instruction),
+            "reasonnav": parse_success(project_cues(best, REASONNAV_VOCABULARY), goal.location, goal.instruction),
+        },
+    }
+
+
+def run_item(item: _Item) -> dict[str, Any]:
+    """One sign of one set: its scores (and, for photos, where the board was found and the time)."""
+    rng = np.random.default_rng([item.seed, _SETS.index(item.kind), item.index])
+    parser = _parser()
+    if item.kind == "views":
+        return _views(rng, _board(rng, TEST_FAMILIES), item.views)
+    if item.kind == "photo":
+        board = _board(rng, TEST_FAMILIES)
+        photo = random_photo(rng, board)
+        start, cpu = time.perf_counter(), time.process_time()
+        out = read_photo(photo.image, parser)
+        seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
+        found = out.board.quad is not None and photo.face_quad is not None
+        iou = _iou(out.board.quad, photo.face_quad, photo.image.shape[:2]) if found else 0.0
+        diag = float(np.linalg.norm(photo.face_quad[2] - photo.face_quad[0]))
+        err = float(np.linalg.norm(out.board.quad - photo.face_quad, axis=1).max()) / diag if found else math.inf
+        return {"score": _score(out.result.cues, board.cues), "found": iou >= 0.8, "rectified": err <= 0.02,
+                "seconds": seconds, "cpu_seconds": cpu, "family": board.family, "layout": board.layout.value}
+    families = {"seen": FAMILIES, "test": TEST_FAMILIES, "dev": DEV_FAMILIES}[item.kind]
+    board = _board(rng, families, symbol_art=seen_art if item.kind == "seen" else None)
+    start = time.perf_counter()
+    result = parser.parse(board.image)
+    return {"score": _score(result.cues, board.cues), "seconds": time.perf_counter() - start,
+            "family": board.family, "layout": board.layout.value}
+
+
+def _rate(scores: list[list[int]]) -> tuple[float, float]:
+    correct, truth, predicted = (sum(s[i] for s in scores) for i in range(3))
+    return (round(correct / truth, 4) if truth else 0.0, round(correct / predicted, 4) if predicted else 1.0)
+
+
+def _grouped(results: list[dict[str, Any]], key: str) -> dict[str, float]:
+    groups: dict[str, list[list[int]]] = {}
+    for r in results:
+        groups.setdefault(r[key], []).append(r["score"])
+    return {name: _rate(groups[name])[0] for name in sorted(groups)}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--signs", type=int, default=40)
-    ap.add_argument("--views", type=int, default=5)
+    ap.add_argument("--signs", type=int, default=30, help="signs per set (seen, test, dev, photos)")
+    ap.add_argument("--view-signs", type=int, default=None, help="boards seen in 3D (default: signs / 2)")
+    ap.add_argument("--views", type=int, default=3, help="random views merged per board in 3D")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--width", type=int, default=960)
-    ap.add_argument("--height", type=int, default=720)
-    ap.add_argument("--hfov-deg", type=float, default=63.0)
-    ap.add_argument("--min-distance-m", type=float, default=3.0)
-    ap.add_argument("--max-distance-m", type=float, default=5.0)
-    ap.add_argument("--pose-noise-m", type=float, default=0.01)
-    ap.add_argument("--pose-noise-deg", type=float, default=1.0)
-    ap.add_argument("--dump", default="", help="folder to write the views parsed wrongly to (PNG + JSON)")
+    ap.add_argument("--quick", action="store_true", help="6 signs per set, 3 in 3D")
+    ap.add_argument("--jobs", type=int, default=1, help="processes (results do not depend on it)")
     args = ap.parse_args()
-    rng = np.random.default_rng(args.seed)
-    fx = args.width / 2 / math.tan(math.radians(args.hfov_deg) / 2)
-    k = Intrinsics(fx=fx, fy=fx, cx=(args.width - 1) / 2, cy=(args.height - 1) / 2, width=args.width, height=args.height)
-    parser = OfflineSignParser()
-    warm_up = np.random.default_rng(args.seed + 1)
-    # Builds the OCR engine outside the timing (on its own generator: the signs stay the same).
-    parser.parse(view(make_sign(warm_up), warm_up, k, angle_deg=0.0, distance_m=3.0, args=args)[0])
+    signs = 6 if args.quick else args.signs
+    view_signs = 3 if args.quick else (args.view_signs if args.view_signs is not None else max(1, signs // 2))
+    items = [_Item(kind, args.seed, i, args.views) for kind in ("seen", "test", "dev", "photo") for i in range(signs)]
+    items += [_Item("views", args.seed, i, args.views) for i in range(view_signs)]
+    start = time.perf_counter()
+    results = list(ordered_map(run_item, items, jobs=args.jobs))
+    wall = time.perf_counter() - start
+    by_kind: dict[str, list[dict[str, Any]]] = {k: [] for k in _SETS}
+    for item, result in zip(items, results, strict=True):
+        by_kind[item.kind].append(result)
+    rates = {k: _rate([r["score"] for r in by_kind[k]]) for k in ("seen", "test", "dev", "photo")}
+    views = by_kind["views"]
 
-    def distance() -> float:
-        return float(rng.uniform(args.min_distance_m, args.max_distance_m))
+    def view_rate(key: str) -> tuple[float, float]:
+        return _rate([v[key] for v in views])
 
-    totals = {"head_on": [0, 0, 0], "oblique45": [0, 0, 0], "single": [0, 0, 0], "merged": [0, 0, 0]}
-    success = {"ours": 0, "ours_single": 0, "agrawal": 0, "reasonnav": 0, "queries": 0}
-    times: list[float] = []
+    def success(key: str) -> float:
+        return round(float(np.mean([v["success"][key] for v in views])), 4) if views else 0.0
 
-    def timed(image: np.ndarray) -> ParseResult:
-        start = time.perf_counter()
-        result = parser.parse(image)
-        times.append(time.perf_counter() - start)
-        return result
-
-    dumped = 0
-
-    def add(key: str, cues: tuple[Cue, ...], truth: tuple[Cue, ...], image: np.ndarray | None = None) -> None:
-        nonlocal dumped
-        s = score_sign(cues, truth)
-        totals[key][0] += s.correct
-        totals[key][1] += s.truth
-        totals[key][2] += s.predicted
-        if args.dump and image is not None and s.correct < s.truth:
-            os.makedirs(args.dump, exist_ok=True)
-            stem = os.path.join(args.dump, f"{dumped:03d}_{key}")
-            cv2.imwrite(stem + ".png", image[..., ::-1])
-            with open(stem + ".json", "w") as f:
-                json.dump({"truth": [c.to_json_dict() for c in truth], "parsed": [c.to_json_dict() for c in cues]}, f, indent=1)
-            dumped += 1
-
-    for _ in range(args.signs):
-        sign = make_sign(rng)
-        head_on, _ = view(sign, rng, k, angle_deg=float(rng.uniform(-5, 5)), distance_m=distance(), args=args)
-        add("head_on", timed(head_on).cues, sign.truth, head_on)
-        oblique, _ = view(sign, rng, k, angle_deg=45.0 * (1 if rng.random() < 0.5 else -1), distance_m=distance(), args=args)
-        add("oblique45", timed(oblique).cues, sign.truth, oblique)
-        parses, ranks = [], []
-        for _ in range(args.views):
-            image, score = view(sign, rng, k, angle_deg=float(rng.uniform(-50, 50)), distance_m=distance(), args=args)
-            result = timed(image)
-            parses.append(result)
-            ranks.append(-score)
-            add("single", result.cues, sign.truth, image)
-        merged = merge_parses(parses, ranks)
-        add("merged", merged, sign.truth)
-        destinations = [c for c in sign.truth if c.instruction is not Instruction.LOCATIONAL]
-        goal = destinations[rng.integers(len(destinations))]
-        best = parses[int(np.argmin(ranks))].cues
-        success["queries"] += 1
-        success["ours"] += parse_success(merged, goal.location, goal.instruction)
-        success["ours_single"] += parse_success(best, goal.location, goal.instruction)
-        success["agrawal"] += parse_success(project_cues(best, AGRAWAL_VOCABULARY), goal.location, goal.instruction)
-        success["reasonnav"] += parse_success(project_cues(best, REASONNAV_VOCABULARY), goal.location, goal.instruction)
-
-    def rate(key: str) -> float:
-        correct, total, _ = totals[key]
-        return round(correct / total, 4) if total else 0.0
-
-    def precision(key: str) -> float:
-        correct, _, predicted = totals[key]
-        return round(correct / predicted, 4) if predicted else 1.0
-
-    queries = max(1, success["queries"])
-    print(
-        json.dumps(
-            {
-                "signs": args.signs,
-                "views_per_sign": args.views,
-                "camera": f"{args.width}x{args.height}, hfov {args.hfov_deg} deg",
-                "distance_m": [args.min_distance_m, args.max_distance_m],
-                "head_on_accuracy": rate("head_on"),
-                "oblique45_accuracy": rate("oblique45"),
-                "single_view_accuracy": rate("single"),
-                "merged_accuracy": rate("merged"),
-                "head_on_precision": precision("head_on"),
-                "oblique45_precision": precision("oblique45"),
-                "merged_precision": precision("merged"),
-                "parse_success_ours_merged": round(success["ours"] / queries, 4),
-                "parse_success_ours_single": round(success["ours_single"] / queries, 4),
-                "parse_success_agrawal_offline": round(success["agrawal"] / queries, 4),
-                "parse_success_reasonnav_offline": round(success["reasonnav"] / queries, 4),
-                "seconds_per_sign": round(float(np.mean(times)), 4),
-                "seconds_per_sign_p90": round(float(np.quantile(times, 0.9)), 4),
-            }
-        )
-    )
+    photos = by_kind["photo"]
+    times = [r["seconds"] for r in photos]
+    print(json.dumps({
+        "signs_per_set": signs,
+        "cues": {k: sum(r["score"][1] for r in by_kind[k]) for k in ("seen", "test", "dev", "photo")},
+        "dev_families": [f.name for f in DEV_FAMILIES],
+        "test_families": [f.name for f in TEST_FAMILIES],
+        "seen_family_accuracy": rates["seen"][0],
+        "seen_family_precision": rates["seen"][1],
+        "held_out_family_accuracy": rates["test"][0],
+        "held_out_family_precision": rates["test"][1],
+        "held_out_dev_family_accuracy": rates["dev"][0],
+        "held_out_dev_family_precision": rates["dev"][1],
+        "held_out_photo_accuracy": rates["photo"][0],
+        "held_out_photo_precision": rates["photo"][1],
+        "held_out_photo_found": round(float(np.mean([r["found"] for r in photos])), 4) if photos else 0.0,
+        "held_out_photo_rectified": round(float(np.mean([r["rectified"] for r in photos])), 4) if photos else 0.0,
+        "per_layout": _grouped(by_kind["test"], "layout"),
+        "per_family": _grouped(by_kind["test"] + by_kind["dev"], "family"),
+        "view_signs": len(views),
+        "views_per_sign": args.views,
+        "camera": f"{_CAMERA['width']}x{_CAMERA['height']}, hfov {_CAMERA['hfov_deg']} deg",
+        "head_on_accuracy": view_rate("head_on")[0],
+        "oblique45_accuracy": view_rate("oblique45")[0],
+        "single_view_accuracy": view_rate("single")[0],
+        "merged_accuracy": view_rate("merged")[0],
+        "head_on_precision": view_rate("head_on")[1],
+        "oblique45_precision": view_rate("oblique45")[1],
+        "merged_precision": view_rate("merged")[1],
+        "parse_success_ours_merged": success("ours"),
+        "parse_success_ours_single": success("ours_single"),
+        "parse_success_agrawal_offline": success("agrawal"),
+        "parse_success_reasonnav_offline": success("reasonnav"),
+        "seconds_per_sign": round(float(np.mean(times)), 4) if times else 0.0,
+        "seconds_per_sign_p90": round(float(np.quantile(times, 0.9)), 4) if times else 0.0,
+        "cpu_seconds_per_sign": round(float(np.mean([r["cpu_seconds"] for r in photos])), 4) if photos else 0.0,
+        "seconds_per_frontal_crop": round(float(np.mean([r["seconds"] for k in ("seen", "test", "dev") for r in by_kind[k]])), 4),
+        "jobs": args.jobs,
+        "wall_s": round(wall, 1),
+    }))
 
 
 if __name__ == "__main__":
