@@ -45,7 +45,7 @@ def main() -> None:
     reasoner = GeometricReasoner()
     for path in ds.scenario_paths:
         sc = open_scenario(path)
-        scene = build_scene(sc, BuildConfig(signs="annotations", paths="annotations"))
+        scene = build_scene(sc, BuildConfig(signs="annotations", paths="annotations", structures="annotations"))
         world = World.from_json_dict(read_annotations(path).world)
         truth = world.signs[0].centre
         nearest = min(scene.signs, key=lambda s: float(np.linalg.norm(s.position - truth)))

@@ -13,15 +13,18 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from signscene.errors import SignSceneError
+from signscene.errors import ConfigError, SignSceneError
 from signscene.fuse import FusionConfig, SceneBuilder
 from signscene.io.signgapore import Scenario
 from signscene.perception import registry
 from signscene.scene import SignScene
 
-__all__ = ["BuildConfig", "SignParserFn", "build_scene"]
+__all__ = ["TRUTH_BACKEND", "BuildConfig", "SignParserFn", "build_scene", "resolve_structures", "truth_roles"]
 
 log = logging.getLogger(__name__)
+
+TRUTH_BACKEND = "annotations"
+"""The backend name that reads simulator truth (``annotations/``); never a default."""
 
 SignParserFn = Callable[[SignScene, Scenario], SignScene]
 """Parses the signs of a built scene (using the scenario's frames) and returns it with cues."""
@@ -33,7 +36,9 @@ class BuildConfig:
 
     Attributes:
         signs: sign detector name (``signscene backends`` lists them).
-        structures: structure detector name, or None for none.
+        structures: structure detector name, or None (the default) for none: there is no
+            offline structure detector yet, and ``"annotations"`` (simulator truth) is an
+            ablation that must be named.
         paths: path segmenter name.
         depth: depth estimator name, or None to fuse the sensor depth at its own resolution
             (fastest; low-resolution depth is handled by the fusion).
@@ -45,7 +50,7 @@ class BuildConfig:
     """
 
     signs: str = "ocr"
-    structures: str | None = "annotations"
+    structures: str | None = None
     paths: str = "seeded"
     depth: str | None = None
     masks: str | None = None
@@ -54,9 +59,32 @@ class BuildConfig:
     backend_options: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
+def resolve_structures(name: str | None) -> str | None:
+    """The structure detector a ``--structures`` value names: None for ``"none"``.
+
+    Raises:
+        ConfigError: for ``"auto"``, which used to mean simulator truth wherever an
+            ``annotations/`` folder existed; truth must now be asked for by name.
+    """
+    if name is None or name in ("", "none"):
+        return None
+    if name == "auto":
+        raise ConfigError(
+            "structures 'auto' is gone: it silently read the simulator's true structures; pass 'none' (the default: "
+            f"there is no offline structure detector yet), a detector name, or '{TRUTH_BACKEND}' (simulator truth, "
+            "the same as bench --oracle structures)"
+        )
+    return name
+
+
+def truth_roles(backends: dict[str, str]) -> list[str]:
+    """The roles of ``backends`` (role -> backend name) that read simulator truth, sorted."""
+    return sorted(role for role, name in backends.items() if name == TRUTH_BACKEND)
+
+
 def _create(role: str, name: str, scenario: Scenario, options: dict[str, Any]) -> Any:
     opts = dict(options)
-    if name == "annotations":
+    if name == TRUTH_BACKEND:
         opts.setdefault("scenario_dir", scenario.root)
     return registry.create(role, name, **opts)
 
@@ -80,20 +108,23 @@ def build_scene(
         strict: raise per-frame failures instead of recording them.
 
     Returns:
-        The SignScene; ``provenance`` records backends, timings, skips and failures.
+        The SignScene; ``provenance`` records the resolved backends, ``oracle`` (the roles
+        whose backend read simulator truth, ``[]`` for perception only), timings, skips and
+        failures.
     """
     config = config or BuildConfig()
+    structures_name = resolve_structures(config.structures)
     opts = config.backend_options
     sign_detector = _create("signs", config.signs, scenario, opts.get("signs", {}))
     structure_detector = (
-        _create("structures", config.structures, scenario, opts.get("structures", {})) if config.structures else None
+        _create("structures", structures_name, scenario, opts.get("structures", {})) if structures_name else None
     )
     path_segmenter = _create("paths", config.paths, scenario, opts.get("paths", {}))
     depth_estimator = _create("depth", config.depth, scenario, opts.get("depth", {})) if config.depth else None
     mask_refiner = _create("masks", config.masks, scenario, opts.get("masks", {})) if config.masks else None
     backends = {
         "signs": config.signs,
-        "structures": config.structures or "none",
+        "structures": structures_name or "none",
         "paths": config.paths,
         "depth": config.depth or "sensor-native",
         "masks": config.masks or "detector",
@@ -156,6 +187,7 @@ def build_scene(
         scenario=str(scenario.root),
         frames_total=len(scenario),
         stride=config.stride,
+        oracle=truth_roles(backends),
         timings_s={k: round(v, 4) for k, v in timings.items()},
         failures=failures + list(provenance.get("failures", [])),
     )

@@ -175,7 +175,11 @@ class SignScene:
         return SignScene(signs=signs, structures=self.structures, paths=self.paths, provenance=self.provenance)
 
     def summary(self) -> dict[str, Any]:
-        """The ``signscene build --json`` summary, world coordinates."""
+        """The ``signscene build --json`` summary, world coordinates.
+
+        ``backends`` names the resolved backend of each role; ``oracle`` the roles whose
+        backend read simulator truth (empty: perception only).
+        """
         return {
             "frames": self.provenance.get("frames", 0),
             "signs": [
@@ -203,6 +207,8 @@ class SignScene:
             ],
             "path_voxels": len(self.paths),
             "skipped": dict(self.provenance.get("skipped", {})),
+            "backends": dict(self.provenance.get("backends", {})),
+            "oracle": list(self.provenance.get("oracle", [])),
         }
 
     # --- persistence ----------------------------------------------------------------------

@@ -78,20 +78,14 @@ def _cmd_convert(args: argparse.Namespace) -> int:
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
-    from signscene.build import BuildConfig, build_scene
+    from signscene.build import BuildConfig, build_scene, resolve_structures
     from signscene.io.rosbag import open_sequence
 
     scenario = open_sequence(
         args.scenario, camera_convention=args.camera_convention, strict=args.strict, bad_poses="raise" if args.strict else "skip",
         **_rosbag_options(args),
     )
-    structures = args.structures
-    if structures == "auto":
-        structures = "annotations" if scenario.annotations_dir is not None else None
-        if structures is None:
-            log.info("no structure detector for real data without --structures; building without structures")
-    elif structures == "none":
-        structures = None
+    structures = resolve_structures(args.structures)
     chosen = {"signs": args.signs, "structures": structures, "paths": args.paths, "depth": args.depth, "masks": args.masks}
     config = BuildConfig(
         signs=args.signs, structures=structures, paths=args.paths, depth=args.depth, masks=args.masks, stride=args.stride,
@@ -111,6 +105,9 @@ def _cmd_build(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2))
         return 0
     print(f"built {args.out} from {summary['frames']} frames of {scenario.root}")
+    oracle = summary["oracle"]
+    print("  backends: " + ", ".join(f"{k}={v}" for k, v in summary["backends"].items())
+          + (f"; simulator truth (oracle): {', '.join(oracle)}" if oracle else "; perception only"))
     for sign in summary["signs"]:
         cues = ", ".join(f"{c['location']} -> {c['instruction']}" for c in sign["cues"]) or "no cues"
         print(f"  sign {sign['id']} at {sign['position']} facing {sign['normal']}, {sign['observations']} obs: {cues}")
@@ -221,8 +218,9 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     build.add_argument("--out", required=True, help="output .signscene file")
     build.add_argument("--signs", default="ocr", help="sign detector (see `signscene backends`; default: ocr)")
     build.add_argument(
-        "--structures", default="auto",
-        help="structure detector, 'none', or 'auto' (annotations for simulated data, else none)",
+        "--structures", default="none",
+        help="structure detector (default: none: there is no offline structure detector yet; 'annotations' is the "
+             "simulator's truth, an ablation that the scene's provenance labels as oracle)",
     )
     build.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
     build.add_argument("--depth", default=None, help="depth estimator (default: the sensor depth at its own resolution)")
