@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import networkx as nx
 import pytest
 
+from signscene.bench.methods import parse_oracle
 from signscene.bench.report import compare_runs
-from signscene.bench.run import BenchConfig, run_benchmark
+from signscene.bench.run import BenchConfig, random_letter, run_benchmark
+from signscene.errors import ConfigError
 from signscene.bench.stats import mcnemar_exact, wilson_interval
 from signscene.bench.tasks import run_task
 from signscene.cli import main
@@ -75,10 +78,102 @@ def test_baselines_and_compare(dataset: Path, tmp_path: Path, capsys: pytest.Cap
     assert ego["parsing"]["correct"] > 0
     rn = run_benchmark(dataset, tmp_path / "rn", BenchConfig(method="reasonnav", **FAST))
     assert rn["config"]["paths"] == "geometric" and rn["config"]["parser"] == "reasonnav"
-    cmp_ = compare_runs([tmp_path / "full", tmp_path / "ego", tmp_path / "rn"])
+    assert "our ablation with ReasonNav's limitations" in rn["description"]
+    assert "our ablation with ReasonNav's limitations" in (tmp_path / "rn" / "report.md").read_text()
+    run_benchmark(dataset, tmp_path / "random", BenchConfig(method="random"))
+    cmp_ = compare_runs([tmp_path / "full", tmp_path / "ego", tmp_path / "rn", tmp_path / "random"])
     assert cmp_["runs"][0]["paired_vs_first"]["difference"] == 0.0
-    assert main(["compare", str(tmp_path / "full"), str(tmp_path / "ego")]) == 0
-    assert "egocentric" in capsys.readouterr().out
+    rows = {r["run"]: r for r in cmp_["runs"]}
+    # FAST takes signs and paths from the simulator: an oracle row, labelled as such.
+    assert rows[str(tmp_path / "full")]["row"] == "oracle" and rows[str(tmp_path / "full")]["label"] == "signscene+oracle(signs,paths)"
+    assert rows[str(tmp_path / "random")]["row"] == "chance"
+    chances = {r["chance"] for r in cmp_["runs"]}
+    assert len(chances) == 1 and 0.0 < chances.pop() < 1.0  # same data, same chance beside every method
+    assert main(["compare", str(tmp_path / "full"), str(tmp_path / "ego"), str(tmp_path / "random")]) == 0
+    out = capsys.readouterr().out
+    assert "egocentric" in out and "chance %" in out and "signscene+oracle(signs,paths)" in out and "random" in out
+
+
+def test_default_pipeline_reads_no_truth(dataset: Path, tmp_path: Path) -> None:
+    """Perception only by default: with every annotations/ folder replaced by a file, the answers are the same."""
+    summary = run_benchmark(dataset, tmp_path / "with", BenchConfig())
+    assert summary["oracle"] == [] and summary["label"] == "signscene"
+    assert summary["perception"] == {"signs": "ocr", "paths": "seeded", "structures": "none"}
+    q = summary["queries"]
+    assert set(q["by_kind"]) >= {"arrow", "compound", "structure"}
+    assert sum(v["total"] for v in q["by_kind"].values()) == q["total"]
+    report = (tmp_path / "with" / "report.md").read_text()
+    assert "Perception only: no stage read simulator truth" in report and "chance" in report
+
+    hidden = tmp_path / "hidden"
+    shutil.copytree(dataset, hidden)
+    folders = sorted(hidden.glob("E*/S*/annotations"))
+    assert folders
+    for folder in folders:
+        # Tests run as root, where chmod 000 does not stop reads: a file where the folder was does.
+        shutil.rmtree(folder)
+        folder.write_text("not the simulator's truth\n")
+    blind = run_benchmark(hidden, tmp_path / "without", BenchConfig())
+    assert blind["perception"] == summary["perception"] and blind["oracle"] == []
+
+    def answers(run: Path) -> dict[str, tuple[object, ...]]:
+        recs = [json.loads(line) for line in (run / "queries.jsonl").read_text().splitlines()]
+        return {r["scenario"] + "/" + r["destination"]: (r["answer"], r["subgoal"], r["matched"], r["instruction"], r["map_answer"])
+                for r in recs}
+
+    seen, blind_answers = answers(tmp_path / "with"), answers(tmp_path / "without")
+    common = set(seen) & set(blind_answers)
+    assert common  # the task graphs still give queries where annotations/ cannot
+    assert {k: seen[k] for k in common} == {k: blind_answers[k] for k in common}
+    strip = lambda recs: [{k: v for k, v in r.items() if k != "log"} for r in recs]  # noqa: E731
+    tasks = [json.loads(line) for line in (tmp_path / "with" / "tasks.jsonl").read_text().splitlines()]
+    blind_tasks = [json.loads(line) for line in (tmp_path / "without" / "tasks.jsonl").read_text().splitlines()]
+    assert strip(tasks) == strip(blind_tasks)
+    from signscene.scene import SignScene
+
+    built = sorted(p.name for p in (tmp_path / "without" / "scenes").glob("*.signscene"))
+    assert built
+    for name in built:
+        a, b = (SignScene.load(tmp_path / run / "scenes" / name).summary() for run in ("with", "without"))
+        assert a == b and a["oracle"] == [] and a["backends"]["structures"] == "none"
+
+
+def test_oracle_stages_are_labelled(dataset: Path, tmp_path: Path) -> None:
+    assert parse_oracle("structures, signs") == ("signs", "structures") and parse_oracle("") == ()
+    with pytest.raises(ConfigError, match="signs, paths, structures"):
+        parse_oracle("signs,depth")
+    with pytest.raises(ConfigError, match="auto"):
+        BenchConfig(structures="auto").effective()
+    config = BenchConfig(oracle=("structures",))
+    assert config.perception() == {"signs": "ocr", "paths": "seeded", "structures": "annotations"}
+    assert config.label() == "signscene+oracle(structures)"
+    # Naming the truth backend is the same ablation, labelled the same way.
+    assert BenchConfig(**FAST).truth_stages() == ["signs", "paths"]
+    assert BenchConfig(method="reasonnav", oracle=("paths",)).effective().paths == "annotations"
+    summary = run_benchmark(dataset, tmp_path / "oracle", BenchConfig(oracle=("signs", "paths", "structures")))
+    assert summary["oracle"] == ["signs", "paths", "structures"]
+    assert summary["perception"] == {"signs": "annotations", "paths": "annotations", "structures": "annotations"}
+    assert summary["label"] == "signscene+oracle(signs,paths,structures)"
+    report = (tmp_path / "oracle" / "report.md").read_text()
+    assert "Oracle run: signs, paths, structures from simulator truth" in report
+
+
+def test_random_method_is_seeded_chance(dataset: Path, tmp_path: Path) -> None:
+    a = run_benchmark(dataset, tmp_path / "a", BenchConfig(method="random"), jobs=1)
+    b = run_benchmark(dataset, tmp_path / "b", BenchConfig(method="random"), jobs=2)
+    recs = [json.loads(line) for line in (tmp_path / "a" / "queries.jsonl").read_text().splitlines()]
+    assert (tmp_path / "a" / "queries.jsonl").read_text() == (tmp_path / "b" / "queries.jsonl").read_text()
+    assert a["queries"] == b["queries"] and a["tasks"] == b["tasks"]
+    assert not (tmp_path / "a" / "scenes").exists()  # nothing is built
+    for r in recs:
+        assert r["answer"] in "ABCD"[: r["options"]]
+    expected = sum(1 / r["options"] for r in recs) / len(recs)
+    assert a["queries"]["chance"] == pytest.approx(expected, abs=1e-4) and 0.2 <= expected <= 0.5
+    assert a["perception"] == {"signs": "none", "paths": "none", "structures": "none"} and a["oracle"] == []
+    assert random_letter(["B", "A"], seed=3, key="k") == random_letter(["A", "B"], seed=3, key="k")
+    assert random_letter([], seed=0, key="k") is None
+    other = {random_letter(list("ABCD"), seed=s, key="E1/S1/x") for s in range(40)}
+    assert other == set("ABCD")
 
 
 class _Scripted:

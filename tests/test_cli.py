@@ -177,3 +177,26 @@ def test_vlm_build_and_ground_against_a_local_openai_compatible_server(
         assert main(["ground", str(out), "--goal", goal, "--reasoner", "vlm", "--vlm", spec, "--no-cache", "--json"]) == 0
         result = json.loads(capsys.readouterr().out)
         assert result["answer"] == "A" and len(server.requests) == parse_requests + 1
+
+
+def test_structures_default_is_none_and_auto_is_gone(scenario_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for command in ("build", "bench"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        assert "no offline structure detector yet" in " ".join(capsys.readouterr().out.split())
+    assert main(["build", str(scenario_dir), "--out", str(tmp_path / "s.signscene"), "--structures", "auto"]) == 1
+    assert "'auto' is gone" in capsys.readouterr().err
+    assert main(["bench", str(tmp_path), "--out", str(tmp_path / "run"), "--structures", "auto"]) == 1
+    assert "'auto' is gone" in capsys.readouterr().err
+    assert main(["bench", str(tmp_path), "--out", str(tmp_path / "run"), "--oracle", "signs,depth"]) == 1
+    assert "unknown oracle stage(s) depth" in capsys.readouterr().err
+
+
+def test_bench_prints_chance_and_truth(sim_root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    capsys.readouterr()
+    assert main(["-q", "bench", str(sim_root), "--out", str(tmp_path / "random"), "--method", "random", "--seed", "1"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("random: queries ") and "chance" in out and "by kind: arrow" in out
+    assert "Perception only: no stage read simulator truth" in out
+    summary = json.loads((tmp_path / "random" / "summary.json").read_text())
+    assert summary["config"]["seed"] == 1 and summary["queries"]["chance"] is not None

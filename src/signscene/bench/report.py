@@ -1,4 +1,11 @@
-"""Benchmark summaries (``summary.json``), human reports (``report.md``), and comparisons."""
+"""Benchmark summaries (``summary.json``), human reports (``report.md``), and comparisons.
+
+Every summary names the resolved perception backends (``perception``), the stages that read
+simulator truth (``oracle``: empty for perception only), accuracy per instruction kind of the
+queried cue (``queries.by_kind``) and the chance level (``queries.chance``: the expected
+accuracy of a uniform pick among each query's options), so no number stands without the
+truth it used and the level it must beat.
+"""
 
 from __future__ import annotations
 
@@ -9,8 +16,46 @@ from pathlib import Path
 from typing import Any
 
 from signscene.bench.stats import mcnemar_exact, wilson_interval
+from signscene.errors import DataError
+from signscene.instructions import meaning
 
-__all__ = ["summarize_run", "write_report", "compare_runs", "load_run"]
+__all__ = ["KINDS", "by_kind", "chance", "compare_runs", "load_run", "summarize_run", "truth_line", "write_report"]
+
+KINDS = ("arrow", "compound", "structure")
+"""Instruction kinds that ``queries.by_kind`` always reports (others only when present)."""
+
+
+def _kind(instruction: str | None) -> str:
+    if instruction is None:
+        return "unknown"
+    try:
+        return str(meaning(instruction).kind)
+    except DataError:
+        return "unknown"
+
+
+def chance(records: list[dict[str, Any]]) -> float | None:
+    """Mean of ``1 / options`` over the records whose option count is known (None if none is).
+
+    >>> chance([{"options": 2}, {"options": 4}])
+    0.375
+    """
+    counts = [r["options"] for r in records if r.get("options") is not None]
+    if not counts:
+        return None
+    return round(sum(1.0 / n for n in counts if n > 0) / len(counts), 4)
+
+
+def by_kind(records: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """Correct/total and chance per kind of the queried cue's true instruction."""
+    groups: dict[str, list[dict[str, Any]]] = {k: [] for k in KINDS}
+    for r in records:
+        groups.setdefault(_kind(r.get("truth_instruction")), []).append(r)
+    return {
+        kind: {"correct": sum(bool(r["correct"]) for r in rs), "total": len(rs), "chance": chance(rs)}
+        for kind, rs in groups.items()
+        if rs or kind in KINDS
+    }
 
 
 def _num(name: str) -> tuple[int, str]:
@@ -19,6 +64,9 @@ def _num(name: str) -> tuple[int, str]:
 
 
 def summarize_run(records: list[dict[str, Any]], tasks: list[dict[str, Any]], config: Any, *, dataset: str) -> dict[str, Any]:
+    """The ``summary.json`` of a run; ``config`` is the :class:`~signscene.bench.run.BenchConfig` as run."""
+    from signscene.bench.methods import METHOD_LABELS
+
     correct = sum(bool(r["correct"]) for r in records)
     total = len(records)
     lo, hi = wilson_interval(correct, total)
@@ -33,10 +81,14 @@ def summarize_run(records: list[dict[str, Any]], tasks: list[dict[str, Any]], co
     succeeded = [t for t in tasks if t["succeeded"]]
     return {
         "method": config.method,
+        "label": config.label(),
+        "description": METHOD_LABELS[config.method],
+        "perception": config.perception(),
+        "oracle": config.truth_stages(),
         "config": asdict(config),
         "dataset": dataset,
         "queries": {"correct": correct, "total": total, "accuracy": round(correct / total, 4) if total else 0.0,
-                    "wilson95": [round(lo, 4), round(hi, 4)]},
+                    "wilson95": [round(lo, 4), round(hi, 4)], "chance": chance(records), "by_kind": by_kind(records)},
         "by_env": dict(sorted(by_env.items(), key=lambda kv: _num(kv[0]))),
         "by_scenario": dict(sorted(by_scenario.items(), key=lambda kv: tuple(_num(p) for p in kv[0].split("/")))),
         "parsing": {"correct": sum(bool(r["parse_correct"]) for r in parsed), "total": len(parsed)},
@@ -46,16 +98,47 @@ def summarize_run(records: list[dict[str, Any]], tasks: list[dict[str, Any]], co
     }
 
 
+def _pct(value: float | None) -> str:
+    return "n/a" if value is None else f"{100 * value:.1f} %"
+
+
+def _frac(entry: dict[str, Any]) -> str:
+    return f"{entry['correct']}/{entry['total']}" + (f" ({100 * entry['correct'] / entry['total']:.1f} %)" if entry["total"] else "")
+
+
+def truth_line(summary: dict[str, Any]) -> str:
+    """One sentence: the perception backends and which stages used simulator truth."""
+    perception = summary.get("perception") or {}
+    used = ", ".join(f"{k}={v}" for k, v in perception.items())
+    oracle = summary.get("oracle") or []
+    if oracle:
+        return f"Perception: {used}. **Oracle run: {', '.join(oracle)} from simulator truth (annotations/).**"
+    return f"Perception: {used}. Perception only: no stage read simulator truth."
+
+
 def write_report(out: Path, records: list[dict[str, Any]], tasks: list[dict[str, Any]], summary: dict[str, Any]) -> None:
     q = summary["queries"]
     lines = [
-        f"# SignScene benchmark: `{summary['method']}`",
+        f"# SignScene benchmark: `{summary['label']}`",
+        "",
+        f"Method: {summary['description']}.",
+        "",
+        truth_line(summary),
         "",
         f"Dataset `{summary['dataset']}`. Configuration: "
         + ", ".join(f"{k}={v}" for k, v in summary["config"].items() if v is not None) + ".",
         "",
         f"**Queries: {q['correct']}/{q['total']} ({100 * q['accuracy']:.1f} %), Wilson 95 % "
-        f"[{100 * q['wilson95'][0]:.1f}, {100 * q['wilson95'][1]:.1f}] %.**",
+        f"[{100 * q['wilson95'][0]:.1f}, {100 * q['wilson95'][1]:.1f}] %; chance {_pct(q['chance'])}** "
+        "(a uniform pick among each query's options).",
+        "",
+        "## Queries by the kind of the queried instruction (its truth)",
+        "",
+        "| kind | correct | chance |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {kind} | {_frac(v)} | {_pct(v['chance'])} |" for kind, v in q["by_kind"].items()]
+    lines += [
         "",
         "## Grounding per scenario (paper table 1 layout)",
         "",
@@ -117,8 +200,16 @@ def load_run(path: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, Any]
     return summary, records
 
 
+def _legacy_oracle(summary: dict[str, Any]) -> list[str]:
+    """Stages that used truth in a summary written before ``oracle`` was recorded."""
+    config = summary.get("config", {})
+    # 'auto' structures meant simulator truth wherever annotations/ existed.
+    return [stage for stage in ("signs", "paths", "structures")
+            if config.get(stage) == "annotations" or (stage == "structures" and config.get(stage) == "auto")]
+
+
 def compare_runs(paths: list[str | Path]) -> dict[str, Any]:
-    """Methods side by side, with the paired difference against the first run."""
+    """Methods side by side, with chance, the stages that used truth, and the paired difference against the first run."""
     runs = [load_run(p) for p in paths]
     base_summary, base = runs[0]
     rows = []
@@ -126,9 +217,16 @@ def compare_runs(paths: list[str | Path]) -> dict[str, Any]:
         common = sorted(set(base) & set(recs))
         only_base = sum(base[k]["correct"] and not recs[k]["correct"] for k in common)
         only_this = sum(recs[k]["correct"] and not base[k]["correct"] for k in common)
+        oracle = summary["oracle"] if "oracle" in summary else _legacy_oracle(summary)
+        label = summary.get("label") or summary["method"] + (f"+oracle({','.join(oracle)})" if oracle else "")
+        queries = dict(summary["queries"])
+        if "chance" not in queries:
+            queries["chance"] = chance(list(recs.values()))
         rows.append({
-            "run": str(path), "method": summary["method"], "queries": summary["queries"],
-            "parsing": summary["parsing"], "tasks": summary["tasks"],
+            "run": str(path), "method": summary["method"], "label": label,
+            "row": "oracle" if oracle else ("chance" if summary["method"] == "random" else "perception"),
+            "oracle": oracle, "perception": summary.get("perception"), "queries": queries,
+            "chance": queries["chance"], "parsing": summary["parsing"], "tasks": summary["tasks"],
             "paired_vs_first": {"common": len(common), "only_first_correct": only_base, "only_this_correct": only_this,
                                 "difference": round((only_this - only_base) / len(common), 4) if common else 0.0,
                                 "mcnemar_p": round(mcnemar_exact(only_base, only_this), 6)},

@@ -6,14 +6,21 @@ choose the one nearest the subgoal. Records go to ``queries.jsonl`` as each scen
 (a crash loses nothing; ``resume`` skips scenarios already there); scenarios run in parallel
 processes and the records do not depend on how many.
 
-Methods:
+Methods (:data:`METHOD_LABELS` is how reports name them):
 
 * ``signscene``: the full map from every frame, signs parsed from their best views and merged.
 * ``no-temporal``: the same, but each sign parsed from its single best view.
-* ``reasonnav``: ReasonNav as the paper describes it: four cardinal directions only, paths
-  from geometry alone, and the decision made right after the sign is read, from the frames
-  seen up to then (no exploration of the rest of the scenario).
+* ``reasonnav``: our ablation with ReasonNav's limitations as the paper describes them
+  (cardinal directions, decide at first read, geometric paths): four cardinal directions
+  only, paths from geometry alone, and the decision made right after the sign is read, from
+  the frames seen up to then. It is not ReasonNav itself.
 * ``egocentric``: no map: only the single frame that shows the sign best.
+* ``random``: chance: a seeded uniform pick among the query's options (nothing is built).
+
+Perception reads no simulator truth unless asked: ``oracle`` names the stages (``signs``,
+``paths``, ``structures``) whose backend becomes ``annotations`` (simulator truth), and every
+summary says which stages used truth. The judge (correct letters, true instructions and sign
+positions for the failure stages) reads ``annotations/`` after the answers are made.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ import logging
 import os
 import re
 import time
+import zlib
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -30,8 +38,9 @@ from typing import Any
 
 import numpy as np
 
+from signscene.bench.methods import METHOD_LABELS, METHODS, ORACLE_STAGES, parse_oracle
 from signscene.bench.queries import BenchQuery, collect_queries
-from signscene.build import BuildConfig, build_scene
+from signscene.build import TRUTH_BACKEND, BuildConfig, build_scene, resolve_structures, truth_roles
 from signscene.errors import ConfigError, SignSceneError
 from signscene.io import open_dataset, open_scenario
 from signscene.io.signgapore import Scenario
@@ -39,11 +48,22 @@ from signscene.parallel import ordered_map
 from signscene.reason.ground import choose_option, ground, lift_pixel
 from signscene.scene import SignScene
 
-__all__ = ["METHODS", "BenchConfig", "run_benchmark", "scene_path", "slug"]
+__all__ = ["METHODS", "METHOD_LABELS", "ORACLE_STAGES", "BenchConfig", "parse_oracle", "random_letter", "run_benchmark",
+           "scene_path", "slug"]
 
 log = logging.getLogger(__name__)
 
-METHODS = ("signscene", "no-temporal", "reasonnav", "egocentric")
+
+def random_letter(letters: list[str], *, seed: int, key: str) -> str | None:
+    """A uniform pick among ``letters``, the same for the same ``seed`` and ``key`` on any machine.
+
+    >>> random_letter(["A", "B", "C"], seed=0, key="E1/S1/x") == random_letter(["A", "B", "C"], seed=0, key="E1/S1/x")
+    True
+    """
+    if not letters:
+        return None
+    rng = np.random.default_rng([seed, zlib.crc32(key.encode("utf-8"))])
+    return sorted(letters)[int(rng.integers(len(letters)))]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -54,7 +74,11 @@ class BenchConfig:
         method: one of :data:`METHODS`.
         signs: sign detector.
         paths: path segmenter (``reasonnav`` forces ``geometric``).
-        structures: structure detector, ``auto`` (annotations where present) or ``none``.
+        structures: structure detector or ``none`` (the default: there is no offline structure
+            detector yet); ``annotations`` is simulator truth, the same as ``oracle``
+            ``structures``.
+        oracle: stages (of :data:`ORACLE_STAGES`) whose backend becomes simulator truth
+            (``annotations``), for ablations; empty for perception only.
         parser: sign parser (``reasonnav`` forces its own vocabulary).
         reasoner: ``geometric`` or ``vlm``.
         vlm: VLM spec for VLM parsing/reasoning.
@@ -64,12 +88,14 @@ class BenchConfig:
         depth: depth estimator for the build, or None (sensor depth).
         masks: mask refiner for the detections' boxes (e.g. ``sam2``), or None.
         backend_options: extra options per perception role (e.g. ``models_dir``).
+        seed: seed of the ``random`` method.
     """
 
     method: str = "signscene"
     signs: str = "ocr"
     paths: str = "seeded"
-    structures: str = "auto"
+    structures: str = "none"
+    oracle: tuple[str, ...] = ()
     parser: str = "offline"
     reasoner: str = "geometric"
     vlm: str | None = None
@@ -81,15 +107,35 @@ class BenchConfig:
     backend_options: dict[str, dict[str, Any]] = field(default_factory=dict)
     vlm_options: dict[str, Any] = field(default_factory=dict)
     """``cache_path``, ``no_cache``, ``replay`` for the VLM (never a key)."""
+    seed: int = 0
 
     def effective(self) -> BenchConfig:
+        """The configuration as run: the method's forced settings, then the oracle stages."""
         if self.method not in METHODS:
             raise ConfigError(f"unknown method {self.method!r}; choose one of {', '.join(METHODS)}")
+        oracle = parse_oracle(self.oracle if isinstance(self.oracle, str) else ",".join(self.oracle))
+        config = replace(self, structures=resolve_structures(self.structures) or "none", oracle=oracle)
         if self.method == "reasonnav":
-            return replace(self, paths="geometric", parser="reasonnav")
-        if self.method == "no-temporal":
-            return replace(self, max_views=1)
-        return self
+            config = replace(config, paths="geometric", parser="reasonnav")
+        elif self.method == "no-temporal":
+            config = replace(config, max_views=1)
+        return replace(config, **{stage: TRUTH_BACKEND for stage in oracle})
+
+    def perception(self) -> dict[str, str]:
+        """The resolved backend of each oracle-able stage (``signs``, ``paths``, ``structures``)."""
+        if self.method == "random":
+            return {stage: "none" for stage in ORACLE_STAGES}
+        config = self.effective()
+        return {stage: getattr(config, stage) for stage in ORACLE_STAGES}
+
+    def truth_stages(self) -> list[str]:
+        """The stages whose backend reads simulator truth, by ``oracle`` or by name."""
+        return [stage for stage in ORACLE_STAGES if stage in truth_roles(self.perception())]
+
+    def label(self) -> str:
+        """The method, with the stages that used truth: ``signscene+oracle(structures)``."""
+        truth = self.truth_stages()
+        return self.method + (f"+oracle({','.join(truth)})" if truth else "")
 
 
 def slug(text: str) -> str:
@@ -120,11 +166,8 @@ def build_for_method(scenario: Scenario, config: BenchConfig) -> SignScene:
     """The SignScene a method gets to see for this scenario."""
     from signscene.understand import make_scene_parser
 
-    structures = config.structures
-    if structures == "auto":
-        structures = "annotations" if scenario.annotations_dir is not None else None
-    elif structures == "none":
-        structures = None
+    config = config.effective()
+    structures = resolve_structures(config.structures)
     build = BuildConfig(
         signs=config.signs, structures=structures, paths=config.paths, depth=config.depth, masks=config.masks,
         stride=config.stride, backend_options=config.backend_options,
@@ -182,17 +225,25 @@ def _run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> l
     queries = [BenchQuery(**q) for q in query_dicts]
     out = Path(out_dir)
     t0 = time.perf_counter()
-    records: list[dict[str, Any]] = []
     try:
         scenario = open_scenario(scenario_path, bad_poses="skip")
-        scene = build_for_method(scenario, config)
     except SignSceneError as exc:
         return [_failed(q, config, "build", str(exc)) for q in queries]
+    letters = [] if scenario.query is None else [o.letter for o in scenario.query.options]
+    if config.method == "random":
+        return _run_random(scenario, queries, config, letters)
+    try:
+        scene = build_for_method(scenario, config)
+    except SignSceneError as exc:
+        truth = _truth_instructions(scenario)
+        return [_failed(q, config, "build", str(exc), options=len(letters), truth_instruction=truth.get(q.destination))
+                for q in queries]
     build_s = time.perf_counter() - t0
     path = scene_path(out, queries[0].env, queries[0].scenario)
     path.parent.mkdir(parents=True, exist_ok=True)
     scene.save(path)
     reasoner = _reasoner(config)
+    # The judge's side: read after the scene is built, never by it.
     truth_by_dest = _truth_instructions(scenario)
     sign_centres = _truth_sign_centres(scenario)
     options: dict[str, np.ndarray] = {}
@@ -203,6 +254,7 @@ def _run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> l
                 options[o.letter] = lift_pixel(scenario.frame_by_id(o.frame_id), o.point_uv)
             except SignSceneError as exc:
                 option_failures.append(f"option {o.letter}: {exc}")
+    records: list[dict[str, Any]] = []
     for q in queries:
         t1 = time.perf_counter()
         g = ground(scene, q.destination, reasoner, threshold=config.threshold)
@@ -212,7 +264,7 @@ def _run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> l
         record = {
             "key": q.key, "env": q.env, "scenario": q.scenario, "destination": q.destination,
             "truth": q.answer, "answer": letter, "correct": letter == q.answer,
-            "method": config.method,
+            "method": config.method, "options": len(letters),
             "matched": None if g.matched is None else {"sign": g.matched.sign_id, "location": g.matched.location, "score": g.matched.score},
             "instruction": None if g.matched is None else g.matched.instruction.value,
             "truth_instruction": truth_by_dest.get(q.destination),
@@ -235,6 +287,24 @@ def _run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> l
             g.topdown.save_png(str(png))
             record["map_png"] = str(png.relative_to(out))
         records.append(record)
+    return records
+
+
+def _run_random(scenario: Scenario, queries: list[BenchQuery], config: BenchConfig, letters: list[str]) -> list[dict[str, Any]]:
+    """The ``random`` method: a seeded uniform pick among the query's options, nothing built."""
+    truth_by_dest = _truth_instructions(scenario)
+    records = []
+    for q in queries:
+        letter = random_letter(letters, seed=config.seed, key=q.key)
+        correct = letter == q.answer
+        records.append({
+            "key": q.key, "env": q.env, "scenario": q.scenario, "destination": q.destination,
+            "truth": q.answer, "answer": letter, "correct": correct, "method": config.method, "options": len(letters),
+            "matched": None, "instruction": None, "truth_instruction": truth_by_dest.get(q.destination),
+            "parse_correct": None, "failure_stage": None if correct else "random",
+            "reason": f"uniform pick among {len(letters)} options (seed {config.seed})",
+            "failures": [], "source": q.source,
+        })
     return records
 
 
@@ -285,11 +355,14 @@ def _failure_stage(record: dict[str, Any], scene: SignScene, sign_centres: dict[
     return "grounding"
 
 
-def _failed(q: BenchQuery, config: BenchConfig, stage: str, message: str) -> dict[str, Any]:
+def _failed(
+    q: BenchQuery, config: BenchConfig, stage: str, message: str, *, options: int | None = None,
+    truth_instruction: str | None = None,
+) -> dict[str, Any]:
     return {
         "key": q.key, "env": q.env, "scenario": q.scenario, "destination": q.destination, "truth": q.answer,
-        "answer": None, "correct": False, "method": config.method, "matched": None, "instruction": None,
-        "truth_instruction": None, "parse_correct": None, "failure_stage": stage,
+        "answer": None, "correct": False, "method": config.method, "options": options, "matched": None,
+        "instruction": None, "truth_instruction": truth_instruction, "parse_correct": None, "failure_stage": stage,
         "failures": [{"stage": stage, "message": message}], "source": q.source,
     }
 

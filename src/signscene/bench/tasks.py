@@ -6,7 +6,8 @@ scenario). A task fails on an invalid action, a dead end (node 666), ``"done"`` 
 scenario, ``"back"`` at the start, or more than 50 steps.
 
 :class:`SignSceneAgent` has the authors' algorithm interface (``SetGoal``,
-``ProcessScenario``, ``Clear``), so it plugs into their harness as is.
+``ProcessScenario``, ``Clear``), so it plugs into their harness as is; :class:`RandomAgent`
+is its chance level (the ``random`` method).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from signscene.reason.ground import choose_option, ground, lift_pixel
 from signscene.reason.match import match_locations
 from signscene.scene import SignScene
 
-__all__ = ["MAX_STEPS", "TaskResult", "SignSceneAgent", "run_task", "run_tasks"]
+__all__ = ["MAX_STEPS", "TaskResult", "RandomAgent", "SignSceneAgent", "run_task", "run_tasks"]
 
 MAX_STEPS = 50
 
@@ -105,6 +106,38 @@ class SignSceneAgent:
         return letter
 
 
+class RandomAgent:
+    """Chance: at each scenario a seeded uniform pick among the query's letters and ``"done"``.
+
+    The pick depends only on ``seed``, the goal, the scenario and the step, so reruns agree.
+    """
+
+    def __init__(self, seed: int = 0) -> None:
+        self.seed = seed
+        self.goal: str | None = None
+        self.log: list[dict[str, Any]] = []
+
+    def SetGoal(self, destination: str) -> None:  # noqa: N802 (the authors' interface)
+        self.goal = destination
+
+    def Clear(self) -> None:  # noqa: N802
+        self.goal = None
+        self.log = []
+
+    def ProcessScenario(self, root: str | Path, env: str, scenario: str) -> str:  # noqa: N802
+        from signscene.bench.run import random_letter
+        from signscene.io.query import read_query
+
+        if self.goal is None:
+            raise RuntimeError("call SetGoal(destination) first")
+        path = Path(root) / env / scenario / "VQA" / "query.json"
+        letters = list(read_query(path).letters) if path.exists() else []
+        action = random_letter([*letters, "done"], seed=self.seed, key=f"{env}/{scenario}/{self.goal}/{len(self.log)}")
+        assert action is not None
+        self.log.append({"scenario": scenario, "action": action, "why": f"uniform pick among {len(letters) + 1} actions"})
+        return action
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class TaskResult:
     """The outcome of one task."""
@@ -166,7 +199,9 @@ def run_tasks(dataset: Dataset, out_dir: Path, config: Any, *, resume: bool = Fa
                 done[rec["key"]] = rec
     elif path.exists():
         path.unlink()
-    agent = SignSceneAgent(config, out_dir / "scenes")
+    agent: SignSceneAgent | RandomAgent = (
+        RandomAgent(config.seed) if config.method == "random" else SignSceneAgent(config, out_dir / "scenes")
+    )
     results = []
     with path.open("a", encoding="utf-8") as sink:
         for env in dataset.environments:

@@ -8,6 +8,7 @@ import os
 import sys
 from pathlib import Path
 
+from signscene.bench.methods import METHOD_LABELS
 from signscene.cli.common import _backend_options, _vlm_options, add_vlm_arguments
 
 
@@ -45,17 +46,38 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_summary(summary: dict[str, object]) -> None:
+    """The run's headline: accuracy beside chance, per kind, and which stages used truth."""
+    from signscene.bench.report import truth_line
+
+    q, p, t = summary["queries"], summary["parsing"], summary["tasks"]
+    assert isinstance(q, dict) and isinstance(p, dict) and isinstance(t, dict)
+    chance = "n/a" if q["chance"] is None else f"{100 * q['chance']:.1f} %"
+    print(f"{summary['label']}: queries {q['correct']}/{q['total']} ({100 * q['accuracy']:.1f} %, Wilson 95 % "
+          f"{100 * q['wilson95'][0]:.1f}-{100 * q['wilson95'][1]:.1f} %; chance {chance}), parsing {p['correct']}/{p['total']}, "
+          f"tasks {t['succeeded']}/{t['total']}")
+    print("  by kind: " + ", ".join(
+        f"{kind} {v['correct']}/{v['total']}" + ("" if v["chance"] is None else f" (chance {100 * v['chance']:.0f} %)")
+        for kind, v in q["by_kind"].items()
+    ))
+    print("  " + truth_line(summary).replace("**", ""))
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from signscene.bench.methods import parse_oracle
     from signscene.bench.run import BenchConfig, run_benchmark
+    from signscene.build import resolve_structures
 
-    chosen = {"signs": args.signs, "structures": args.structures, "paths": args.paths, "depth": args.depth, "masks": args.masks}
+    oracle = parse_oracle(args.oracle)
+    structures = "annotations" if "structures" in oracle else resolve_structures(args.structures)
+    chosen = {"signs": args.signs, "structures": structures, "paths": args.paths, "depth": args.depth, "masks": args.masks}
     config = BenchConfig(
-        method=args.method, signs=args.signs, paths=args.paths, structures=args.structures, parser=args.parser,
-        reasoner=args.reasoner, vlm=args.vlm, threshold=args.threshold, stride=args.stride,
+        method=args.method, signs=args.signs, paths=args.paths, structures=args.structures, oracle=oracle,
+        parser=args.parser, reasoner=args.reasoner, vlm=args.vlm, threshold=args.threshold, stride=args.stride,
         depth=args.depth, masks=args.masks, backend_options=_backend_options(args, chosen),
-        vlm_options=_vlm_options(args),
+        vlm_options=_vlm_options(args), seed=args.seed,
     )
     with tqdm(desc=f"bench {args.method}", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
         def progress(done: int, total: int) -> None:
@@ -63,10 +85,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             bar.update(1)
 
         summary = run_benchmark(args.dataset, args.out, config, jobs=args.jobs, resume=args.resume, on_scenario=progress)
-    q, p, t = summary["queries"], summary["parsing"], summary["tasks"]
-    print(f"{summary['method']}: queries {q['correct']}/{q['total']} ({100 * q['accuracy']:.1f} %, Wilson 95 % "
-          f"{100 * q['wilson95'][0]:.1f}-{100 * q['wilson95'][1]:.1f} %), parsing {p['correct']}/{p['total']}, "
-          f"tasks {t['succeeded']}/{t['total']}")
+    _print_summary(summary)
     print(f"report: {args.out}/report.md   summary: {args.out}/summary.json")
     return 0
 
@@ -78,13 +97,18 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
-    print(f"{'method':<12} {'queries':>10} {'acc %':>6} {'wilson95 %':>13} {'parsing':>9} {'tasks':>6}   paired vs first")
+    width = max(12, *(len(r["label"]) for r in result["runs"]))
+    print(f"{'method':<{width}} {'row':<10} {'queries':>10} {'acc %':>6} {'chance %':>8} {'wilson95 %':>13} "
+          f"{'parsing':>9} {'tasks':>6}   paired vs first")
     for r in result["runs"]:
         q, d = r["queries"], r["paired_vs_first"]
-        print(f"{r['method']:<12} {q['correct']:>4}/{q['total']:<5} {100 * q['accuracy']:6.1f} "
+        chance = "n/a" if r["chance"] is None else f"{100 * r['chance']:.1f}"
+        print(f"{r['label']:<{width}} {r['row']:<10} {q['correct']:>4}/{q['total']:<5} {100 * q['accuracy']:6.1f} {chance:>8} "
               f"{100 * q['wilson95'][0]:5.1f}-{100 * q['wilson95'][1]:5.1f}  {r['parsing']['correct']:>4}/{r['parsing']['total']:<4} "
               f"{r['tasks']['succeeded']:>2}/{r['tasks']['total']:<3}  {d['difference']:+.3f} "
               f"(+{d['only_this_correct']}/-{d['only_first_correct']}, McNemar p={d['mcnemar_p']:.3g})")
+    if any(r["row"] == "oracle" for r in result["runs"]):
+        print("oracle rows: the stages named in +oracle(...) used simulator truth (annotations/); the others are perception only")
     return 0
 
 
@@ -105,13 +129,14 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     print(f"1/2 simulating 6 scenarios (hospital, mall) with a task each into {data}", file=sys.stderr)
     with tqdm(total=6, desc="simulate", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
         simulate_dataset(data, config, jobs=args.jobs, on_scenario=lambda n: bar.update(1))
-    print("2/2 offline pipeline: OCR sign boards, offline parser with temporal merge, seeded paths, fusion, "
-          "sign-centric maps, geometric reasoner", file=sys.stderr)
+    print("2/2 offline pipeline, perception only: OCR sign boards, offline parser with temporal merge, seeded paths, "
+          "no structure detector yet, fusion, sign-centric maps, geometric reasoner", file=sys.stderr)
     with tqdm(total=6, desc="bench", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
         summary = run_benchmark(data, out, BenchConfig(), jobs=args.jobs, on_scenario=lambda d, t: bar.update(1))
     q, p, t = summary["queries"], summary["parsing"], summary["tasks"]
-    print(f"SignScene demo finished in {time.perf_counter() - t0:.0f} s")
-    print(f"  grounding: {q['correct']}/{q['total']} queries answered correctly ({100 * q['accuracy']:.0f} %)")
+    chance = "n/a" if q["chance"] is None else f"{100 * q['chance']:.0f} %"
+    print(f"SignScene demo finished in {time.perf_counter() - t0:.0f} s (perception only: no simulator truth read)")
+    print(f"  grounding: {q['correct']}/{q['total']} queries answered correctly ({100 * q['accuracy']:.0f} %; chance {chance})")
     print(f"  parsing:   {p['correct']}/{p['total']} signs read right for the location of interest")
     print(f"  tasks:     {t['succeeded']}/{t['total']} multi-scenario tasks reached their destination")
     print(f"  look at:   {out / 'report.md'} (tables, failures), {out / 'maps'}/ (sign-centric maps), "
@@ -150,16 +175,34 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
         description=(
             "For every scenario and destination: build the SignScene, match, render, reason and choose one of the "
             "query's options; also parse success (table 2) and the task graphs. Writes queries.jsonl and tasks.jsonl "
-            "as it goes, summary.json and report.md at the end."
+            "as it goes, summary.json and report.md at the end, with accuracy per instruction kind and the chance "
+            "level. By default perception reads no simulator truth; --oracle swaps it in per stage, labelled."
         ),
-        epilog="Example: signscene bench data/sim --out runs/signscene --jobs 2; then signscene compare runs/*",
+        epilog=(
+            "Example: signscene bench data/sim --out runs/signscene --jobs 2; signscene bench data/sim --out runs/oracle "
+            "--oracle structures; signscene bench data/sim --out runs/random --method random; then signscene compare runs/*"
+        ),
     )
     bench.add_argument("dataset", help="dataset root (SiGNgapore layout)")
     bench.add_argument("--out", required=True, help="output folder")
-    bench.add_argument("--method", choices=["signscene", "reasonnav", "no-temporal", "egocentric"], default="signscene")
+    bench.add_argument(
+        "--method", choices=list(METHOD_LABELS), default="signscene",
+        help="; ".join(f"{name}: {text}" for name, text in METHOD_LABELS.items()) + " (default: signscene)",
+    )
+    bench.add_argument("--seed", type=int, default=0, help="seed of --method random (default: 0)")
     bench.add_argument("--signs", default="ocr", help="sign detector (default: ocr)")
     bench.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
-    bench.add_argument("--structures", default="auto", help="structure detector, auto or none (default: auto)")
+    bench.add_argument(
+        "--structures", default="none",
+        help="structure detector (default: none: there is no offline structure detector yet, so structure "
+             "instructions find no structure; 'annotations' is simulator truth, the same as --oracle structures)",
+    )
+    bench.add_argument(
+        "--oracle", default="", metavar="STAGES",
+        help="comma-separated stages among signs,paths,structures that use simulator truth (annotations/) instead of "
+             "perception, e.g. --oracle structures; the summary, report and compare label the run as an oracle row "
+             "(default: none, perception only)",
+    )
     bench.add_argument("--depth", default=None, help="depth estimator (default: the sensor depth)")
     bench.add_argument("--masks", default=None, help="mask refiner for sign/structure boxes, e.g. sam2 (default: none)")
     bench.add_argument("--models-dir", default=None, help="local model folders for the [models] backends (default: $SIGNSCENE_MODELS)")
@@ -174,8 +217,12 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     bench.set_defaults(func=_cmd_bench)
 
     cmp_ = sub.add_parser(
-        "compare", help="compare benchmark runs side by side with the paired difference",
-        description="Print methods side by side; differences are paired per query against the first run (McNemar).",
+        "compare", help="compare benchmark runs side by side with chance and the paired difference",
+        description=(
+            "Print methods side by side, each with its chance level and its row kind: perception (no simulator truth), "
+            "oracle (the stages in +oracle(...) used simulator truth) or chance (--method random); differences are "
+            "paired per query against the first run (McNemar)."
+        ),
     )
     cmp_.add_argument("runs", nargs="+", help="benchmark output folders")
     cmp_.add_argument("--json", action="store_true")
@@ -186,8 +233,9 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
         help="simulate a small dataset and run the whole offline pipeline on it (about 2 minutes)",
         description=(
             "Simulate six scenarios (a hospital and a mall, each with a three-scenario task), then run the offline "
-            "pipeline and the benchmark on them: no weights, no API key. Writes summary.json, report.md, the maps "
-            "and the built scenes to --out."
+            "pipeline and the benchmark on them: no weights, no API key, no simulator truth (there is no offline "
+            "structure detector yet, so structures are none). Writes summary.json, report.md, the maps and the built "
+            "scenes to --out."
         ),
     )
     demo.add_argument("--out", default="demo-out", help="output folder (default: demo-out)")
