@@ -1,7 +1,8 @@
 """Synthetic sign boards for the sign-understanding tests.
 
-:func:`draw_board` draws a board itself (our symbol artwork and DejaVu Sans Bold, like the
-simulator) and returns where every text and symbol is, so layout tests need no OCR.
+:func:`draw_board` draws a board itself (the simulator's held-out symbol artwork, never the
+parser's training art, and DejaVu Sans Bold) and returns where every text and symbol is,
+so layout tests need no OCR.
 :func:`sim_texture` uses the simulator's renderer when it is importable, else falls back
 to :func:`draw_board`.
 """
@@ -15,7 +16,8 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from signscene.instructions import Instruction
-from signscene.symbols import draw_symbol, font_path
+from signscene.sim.artwork import draw_sim_symbol
+from signscene.symbols import font_path
 from signscene.types import Cue
 
 Rgb = tuple[int, int, int]
@@ -38,6 +40,7 @@ def draw_board(
     header: Rgb = (0, 40, 90),
     symbols_right: bool = False,
     px_per_m: float = 200.0,
+    style: str = "rounded",
 ) -> Board:
     """A board: ``locational`` rows first on a header band, then one row per destination."""
     font = ImageFont.truetype(str(font_path(bold=True)), size=round(0.58 * row_px))
@@ -60,7 +63,7 @@ def draw_board(
             symbol_boxes.append(None)
         else:
             sx = width - margin - symbol_px if symbols_right else margin
-            sym = Image.fromarray(draw_symbol(instr, symbol_px, color=ink), "RGBA")
+            sym = Image.fromarray(draw_sim_symbol(instr, symbol_px, style=style, color=ink), "RGBA")
             image.paste(sym, (sx, round(centre - symbol_px / 2)), sym)
             symbol_boxes.append((sx, centre - symbol_px / 2, sx + symbol_px, centre + symbol_px / 2))
             x = margin if symbols_right else margin + symbol_px + gap

@@ -92,3 +92,15 @@ def test_any_text_cleans_to_a_safe_bounded_string(text: str) -> None:
         assert ch not in '{}[]<>"`\\|'
         assert not 0x2190 <= ord(ch) <= 0x21FF
     assert any(ch.isalnum() for ch in cleaned)
+
+
+def test_arrows_read_as_text_are_dropped_from_the_ends_of_a_line() -> None:
+    from signscene.signs.text import strip_symbol_tokens
+
+    assert strip_symbol_tokens("> TOWER C") == "TOWER C"
+    assert strip_symbol_tokens("TOWER C ->") == "TOWER C"
+    assert strip_symbol_tokens("^ ^ Gate 3 \u2192") == "Gate 3"
+    assert strip_symbol_tokens("v Lift Lobby") == "Lift Lobby"
+    assert strip_symbol_tokens("EXIT 7") == "EXIT 7"  # a digit in a name stays
+    assert strip_symbol_tokens("A > B") == "A > B"  # only the ends are symbols
+    assert strip_symbol_tokens("->") == ""

@@ -1,11 +1,17 @@
-"""Symbol classification by template matching against our own symbol artwork.
+"""Symbol classification: a small CNN that names a binarised shape, or says it is none.
 
-Every instruction's pictogram (:func:`signscene.symbols.draw_symbol`) is rendered at several
-sizes and normalised the same way as a candidate: the binary shape is cropped to its
-bounding box, centred in a square (so the aspect ratio is kept), resized to a small grid
-and made zero-mean, unit-norm. The score of a candidate against a prototype is their
-normalised cross-correlation, in [-1, 1]. Rotations and mirror images are not searched:
-each direction has its own prototype (``left`` and ``right`` are different symbols).
+The network was trained (``tools/train_symbol_classifier.py``) on procedurally varied
+artwork (:mod:`signscene.signs.symbol_art`: block, line-and-chevron, filled-triangle,
+outlined, rounded and knocked-out arrows; silhouette, outline and figure pictograms) and on
+the reference dictionary artwork (:mod:`signscene.symbols`), against a ``none`` class of
+letters, digits, bars, frames and specks. It never saw the simulator's artwork, so the
+benchmark's numbers on simulated boards are held-out numbers.
+
+Input is the candidate's binary shape, cropped to its bounding box, centred in a square
+(so the aspect ratio is kept) and resampled to 32 x 32 (:func:`shape_input`); the network
+is run in numpy from the weights shipped in ``signs/models/symbols.npz`` (no torch at run
+time). Scores are softmax probabilities; each direction has its own class (``left`` and
+``right`` are different symbols), so nothing is searched over rotations or mirrors.
 
 Example:
     >>> from signscene.symbols import draw_symbol
@@ -19,21 +25,41 @@ from __future__ import annotations
 import functools
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass
+from importlib import resources
 
 import cv2
 import numpy as np
 
 from signscene.errors import ConfigError, DataError
 from signscene.instructions import Instruction
-from signscene.symbols import draw_symbol
 
-__all__ = ["DEFAULT_SYMBOLS", "MULTI_PART_SYMBOLS", "SymbolClassifier", "SymbolMatch", "binarize_symbol", "shape_vector"]
+__all__ = [
+    "CLASS_NAMES",
+    "DEFAULT_SYMBOLS",
+    "INPUT_PX",
+    "MULTI_PART_SYMBOLS",
+    "NONE_CLASS",
+    "SymbolClassifier",
+    "SymbolMatch",
+    "binarize_symbol",
+    "shape_input",
+]
 
 DEFAULT_SYMBOLS: tuple[Instruction, ...] = tuple(Instruction)
-"""Every instruction has artwork; ``locational`` is the "you are here" pin."""
+"""Every instruction has a class; ``locational`` is the "you are here" pin."""
+
+NONE_CLASS = "none"
+"""The class of shapes that are no symbol (letters, digits, bars, frames, specks)."""
+
+CLASS_NAMES: tuple[str, ...] = (*(i.value for i in Instruction), NONE_CLASS)
+"""The network's output classes, in order."""
+
+INPUT_PX = 32
+"""Side of the network's square input."""
 
 MULTI_PART_SYMBOLS: frozenset[Instruction] = frozenset(
     {
+        Instruction.STAIRS,
         Instruction.UP_STAIRS,
         Instruction.DOWN_STAIRS,
         Instruction.ESCALATOR,
@@ -43,47 +69,44 @@ MULTI_PART_SYMBOLS: frozenset[Instruction] = frozenset(
         Instruction.LIFT,
     }
 )
-"""Symbols drawn in several separate pieces; every other symbol is one connected shape."""
+"""Symbols that may be drawn in several separate pieces; an arrow is one connected shape."""
 
-_GRID_PX = 32
-_PROTOTYPE_SIZES_PX = (20, 28, 40, 64)
+_WEIGHTS = "symbols.npz"
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SymbolMatch:
-    """The best prototype for a candidate shape.
+    """The classifier's answer for a candidate shape.
 
     Attributes:
-        instruction: The best-matching symbol.
-        score: Normalised cross-correlation with its best prototype, in [-1, 1].
-        runner_up: The best other symbol.
-        margin: ``score`` minus the runner-up's score (0 when there is none).
+        instruction: The most probable symbol.
+        score: Its probability, in [0, 1].
+        runner_up: The most probable other symbol.
+        margin: ``score`` minus the runner-up's probability.
+        none_score: Probability that the shape is no symbol at all.
     """
 
     instruction: Instruction
     score: float
     runner_up: Instruction | None
     margin: float
+    none_score: float = 0.0
 
 
-def shape_vector(mask: np.ndarray, grid_px: int = _GRID_PX) -> np.ndarray | None:
-    """The normalised shape descriptor of a binary or soft mask.
+def shape_input(mask: np.ndarray, size_px: int = INPUT_PX) -> np.ndarray | None:
+    """The network input of a binary or soft mask: cropped, squared, resampled.
 
     Args:
         mask: (H, W) bool, or float coverage in [0, 1], or uint8 in 0..255.
-        grid_px: Side of the square grid the shape is resampled to.
+        size_px: Side of the output.
 
     Returns:
-        (grid_px * grid_px,) float32, zero mean and unit norm; None for an empty or
-        constant mask.
+        (size_px, size_px) float32 in [0, 1]; None for an empty mask.
     """
     m = np.asarray(mask)
     if m.ndim != 2:
         raise DataError(f"a symbol mask must be (H, W), got shape {m.shape}")
-    if m.dtype == np.uint8:
-        soft = m.astype(np.float32) / 255.0
-    else:
-        soft = m.astype(np.float32)
+    soft = m.astype(np.float32) / 255.0 if m.dtype == np.uint8 else m.astype(np.float32)
     ys, xs = np.nonzero(soft > 0.5)
     if len(ys) == 0:
         return None
@@ -93,13 +116,8 @@ def shape_vector(mask: np.ndarray, grid_px: int = _GRID_PX) -> np.ndarray | None
     square = np.zeros((side, side), np.float32)
     y0, x0 = (side - h) // 2, (side - w) // 2
     square[y0 : y0 + h, x0 : x0 + w] = crop
-    interp = cv2.INTER_AREA if side > grid_px else cv2.INTER_LINEAR
-    small = cv2.resize(square, (grid_px, grid_px), interpolation=interp).ravel()
-    small = small - small.mean()
-    norm = float(np.linalg.norm(small))
-    if norm < 1e-6:
-        return None
-    return (small / norm).astype(np.float32)
+    interp = cv2.INTER_AREA if side > size_px else cv2.INTER_LINEAR
+    return cv2.resize(square, (size_px, size_px), interpolation=interp)
 
 
 def binarize_symbol(rgb: np.ndarray) -> np.ndarray:
@@ -129,81 +147,114 @@ def binarize_symbol(rgb: np.ndarray) -> np.ndarray:
     return ((lab - board) @ (axis / length)) > 0.5 * length
 
 
-@functools.lru_cache(maxsize=8)
-def _prototypes(symbols: tuple[Instruction, ...], sizes: tuple[int, ...], grid_px: int) -> tuple[np.ndarray, np.ndarray]:
-    vectors, owners = [], []
-    for k, instr in enumerate(symbols):
-        for size in sizes:
-            alpha = draw_symbol(instr, size)[..., 3]
-            vec = shape_vector(alpha, grid_px)
-            assert vec is not None
-            vectors.append(vec)
-            owners.append(k)
-    matrix = np.stack(vectors)
-    matrix.flags.writeable = False
-    index = np.asarray(owners)
-    index.flags.writeable = False
-    return matrix, index
+@functools.lru_cache(maxsize=1)
+def _weights() -> dict[str, np.ndarray]:
+    path = resources.files("signscene.signs") / "models" / _WEIGHTS
+    try:
+        with resources.as_file(path) as file, np.load(file) as data:
+            out = {k: np.ascontiguousarray(data[k], dtype=np.float32) for k in data.files if k != "classes"}
+            classes = tuple(str(c) for c in data["classes"])
+    except (OSError, KeyError, ValueError) as exc:
+        raise DataError(f"the symbol classifier's weights are missing or damaged; reinstall signscene ({exc})", path=str(path)) from exc
+    if classes != CLASS_NAMES:
+        raise DataError(f"the symbol classifier's weights are for classes {classes}, expected {CLASS_NAMES}; retrain with tools/train_symbol_classifier.py", path=str(path))
+    for v in out.values():
+        v.flags.writeable = False
+    return out
+
+
+def _conv3x3_relu_pool(x: np.ndarray, w: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(N, C, H, W) -> (N, O, H/2, W/2): 3x3 convolution (zero padding 1), ReLU, 2x2 max pool."""
+    n, c, h, wd = x.shape
+    padded = np.pad(x, ((0, 0), (0, 0), (1, 1), (1, 1)))
+    cols = np.lib.stride_tricks.sliding_window_view(padded, (3, 3), axis=(2, 3))  # N, C, H, W, 3, 3
+    cols = cols.transpose(0, 2, 3, 1, 4, 5).reshape(n * h * wd, c * 9)
+    out = cols @ w.reshape(w.shape[0], -1).T + b
+    out = np.maximum(out, 0.0).reshape(n, h, wd, -1).transpose(0, 3, 1, 2)
+    return out.reshape(n, -1, h // 2, 2, wd // 2, 2).max(axis=(3, 5))
+
+
+def _logits(batch: np.ndarray) -> np.ndarray:
+    """(N, 32, 32) float32 inputs -> (N, classes) logits."""
+    p = _weights()
+    x = batch[:, None].astype(np.float32)
+    for k in (1, 2, 3):
+        x = _conv3x3_relu_pool(x, p[f"conv{k}.weight"], p[f"conv{k}.bias"])
+    x = x.reshape(len(x), -1)
+    x = np.maximum(x @ p["fc1.weight"].T + p["fc1.bias"], 0.0)
+    return x @ p["fc2.weight"].T + p["fc2.bias"]
 
 
 class SymbolClassifier:
-    """Nearest-prototype classifier for our symbol artwork.
+    """Names a binarised shape as one of the instructions' symbols, or as no symbol.
 
     Args:
-        symbols: The instructions it may answer (default: all, incl. the "you are here" pin).
-        sizes_px: Sizes the prototypes are rendered at (small sizes capture how thin
-            strokes look when a sign is far away).
-        grid_px: Side of the comparison grid.
+        symbols: The instructions it may answer (default: all, incl. the "you are here" pin);
+            the others' probability goes to no one (it is left out of the ranking).
     """
 
-    def __init__(
-        self,
-        *,
-        symbols: Sequence[Instruction] = DEFAULT_SYMBOLS,
-        sizes_px: Sequence[int] = _PROTOTYPE_SIZES_PX,
-        grid_px: int = _GRID_PX,
-    ) -> None:
+    def __init__(self, *, symbols: Sequence[Instruction] = DEFAULT_SYMBOLS) -> None:
         syms = tuple(Instruction(s) for s in symbols)
         if not syms:
             raise ConfigError("a symbol classifier needs at least one symbol")
-        if not 8 <= grid_px <= 128:
-            raise ConfigError(f"grid_px must be in 8..128, got {grid_px}")
         self.symbols = syms
-        self.grid_px = int(grid_px)
-        self._matrix, self._owner = _prototypes(syms, tuple(int(s) for s in sizes_px), self.grid_px)
+        _weights()  # fail at construction, not at the first sign, if the weights are broken
+
+    def probabilities(self, masks: Sequence[np.ndarray]) -> np.ndarray:
+        """(N, classes) softmax probabilities for N masks, columns in :data:`CLASS_NAMES` order.
+
+        An empty mask's row is all ``none``.
+        """
+        inputs = [shape_input(m) for m in masks]
+        out = np.zeros((len(inputs), len(CLASS_NAMES)), np.float64)
+        out[:, -1] = 1.0
+        live = [k for k, x in enumerate(inputs) if x is not None]
+        if live:
+            logits = _logits(np.stack([inputs[k] for k in live])).astype(np.float64)
+            logits -= logits.max(axis=1, keepdims=True)
+            e = np.exp(logits)
+            out[live] = e / e.sum(axis=1, keepdims=True)
+        return out
 
     def scores(self, mask: np.ndarray) -> dict[Instruction, float]:
-        """Best score of each symbol for one candidate mask (empty dict for an empty mask)."""
-        vec = shape_vector(mask, self.grid_px)
-        if vec is None:
+        """Probability of each of the classifier's symbols for one mask (empty for an empty mask)."""
+        if shape_input(mask) is None:
             return {}
-        raw = self._matrix @ vec
-        best = np.full(len(self.symbols), -1.0)
-        np.maximum.at(best, self._owner, raw)
-        return {s: float(v) for s, v in zip(self.symbols, best, strict=True)}
+        probs = self.probabilities([mask])[0]
+        return {s: float(probs[CLASS_NAMES.index(s.value)]) for s in self.symbols}
+
+    def match(self, probs: np.ndarray, *, among: Collection[Instruction] | None = None) -> SymbolMatch | None:
+        """The answer for one row of :meth:`probabilities`.
+
+        Returns:
+            The most probable allowed symbol, or None when the shape is more likely no
+            symbol than any allowed one, or nothing is allowed.
+        """
+        allowed = [s for s in self.symbols if among is None or s in among]
+        if not allowed:
+            return None
+        ranked = sorted(((float(probs[CLASS_NAMES.index(s.value)]), s) for s in allowed), key=lambda t: (-t[0], t[1].value))
+        none = float(probs[-1])
+        score, best = ranked[0]
+        if none >= score:
+            return None
+        second, runner_up = ranked[1] if len(ranked) > 1 else (0.0, None)
+        return SymbolMatch(instruction=best, score=score, runner_up=runner_up, margin=score - second, none_score=none)
 
     def classify(self, mask: np.ndarray, *, among: Collection[Instruction] | None = None) -> SymbolMatch | None:
-        """The best-matching symbol of a (H, W) mask of one symbol.
+        """The symbol a (H, W) mask of one shape shows.
 
         Args:
             mask: The candidate's shape.
             among: Consider only these symbols (None: all of the classifier's).
 
         Returns:
-            The match; None for an empty mask or when ``among`` leaves nothing to consider.
+            The match; None for an empty mask, a shape that is no symbol, or when ``among``
+            leaves nothing to consider.
         """
-        scores = self.scores(mask)
-        if among is not None:
-            scores = {s: v for s, v in scores.items() if s in among}
-        if not scores:
+        if shape_input(mask) is None:
             return None
-        ranked = sorted(scores.items(), key=lambda kv: kv[1], reverse=True)
-        best, score = ranked[0]
-        if len(ranked) > 1:
-            runner_up, second = ranked[1]
-        else:
-            runner_up, second = None, score
-        return SymbolMatch(instruction=best, score=score, runner_up=runner_up, margin=score - second)
+        return self.match(self.probabilities([mask])[0], among=among)
 
     def classify_image(self, rgb: np.ndarray) -> SymbolMatch | None:
         """Classify an RGB crop holding one symbol on a plain background."""

@@ -1,24 +1,23 @@
-"""Layout of a frontal sign image: rows, their symbols, and the text each symbol belongs to.
+"""Layout of a frontal sign image: which symbol each text line belongs to.
 
 Input is a frontal (or rectified) sign image and the text lines a detector found on it.
+Real boards pair names and symbols in several ways, and each is handled:
 
-1. *Rows*: wide detector boxes are text lines (one spanning several lines is cut into
-   strips); lines at the same height form a row; narrow boxes (a symbol taken for a word)
-   only count where there is no line.
-2. *Binarisation*: each row band is binarised against its own board colour (the band's
-   median) and ink colour (the colour farthest from it in the middle of its text boxes),
-   so light-on-dark and dark-on-light boards and header bands of another colour all work.
-3. *Blobs*: connected components, minus lines, frames, the board's edge and what lies
-   beyond it.
-4. *Segments and symbols*: blobs split into segments at wide gaps; blobs whose horizontal
-   extents overlap form clusters (a symbol's separate parts overlap, letters do not). A
-   segment's symbol is the cluster at its left or right end that is large next to the
-   letters, stands apart from them, and matches a prototype
-   (:class:`~signscene.signs.classify.SymbolClassifier`) well; the rest is its text.
-   Symbol-only and text-only segments of one row are paired, closest first.
-5. *Headers*: rows without a symbol, above or below every row with one, on a band of
-   another colour are the "you are here" lines. Any other text without a symbol is
-   reported, not guessed.
+1. *Tall symbols*: an arrow or pictogram taller than a line (beside a group of names, or
+   above a column of them) is found first, on the whole board: ink components that are
+   large next to the text, outside the text lines, and that the classifier names.
+2. *Rows* (:mod:`signscene.signs.rows`): each text row is binarised on its own band, and a
+   symbol at either end of a segment of it belongs to that segment's text; symbol-only
+   and text-only segments of a row are paired, closest first.
+3. *Sharing*: a line without a symbol of its own takes, in this order, the tall symbol
+   beside it; the symbol of the line directly above it in the same column (aligned on the
+   same edge, no horizontal rule or colour band between): several names listed under one
+   arrow; or the symbol above its column (an arrow over a column of names). Such a line
+   records which line it follows, so the parser can join a name that wraps onto a second
+   line.
+4. *Headers*: a line with no symbol above every line that has one, or on a band of
+   another colour, is a "you are here" line. Any other line without a symbol is reported,
+   not guessed.
 
 Sizes are relative to the height of the text boxes, so the analysis does not depend on
 resolution.
@@ -27,45 +26,30 @@ resolution.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
-from signscene.instructions import Instruction
 from signscene.signs.classify import MULTI_PART_SYMBOLS, SymbolClassifier, SymbolMatch
+from signscene.signs.rows import OTHER_BAND, Box, Row, analyse_row, line_boxes, rows_of, union
 
 __all__ = ["LayoutEntry", "SignLayout", "analyse_layout"]
 
-Box = tuple[float, float, float, float]
-
-_BAND_HALF = 0.55
-"""Half-height of a row band, in text-box heights (symbols are ~0.9 box heights tall)."""
-_SEGMENT_GAP = 1.0
-"""A horizontal gap wider than this (box heights) starts a new segment."""
-_SYMBOL_MAX_WIDTH = 1.3
-"""A symbol is at most this many box heights wide."""
-_SYMBOL_MIN_EXTENT = 0.35
-"""A symbol's longer side is at least this many box heights."""
-_SYMBOL_MIN_ASPECT = 0.5
-"""Every symbol's bounding box is at least half as wide as it is high, and vice versa."""
-_GLYPH_RATIO = 1.1
-"""A symbol's longer side is at least this many times the height of most letters beside it."""
-_PIN_SCORE = 0.85
-"""Lowest score for the "you are here" pin (rare beside a destination, easily confused)."""
-_SYMBOL_GAP = 0.15
-"""A symbol stands apart from its text by at least this (box heights); letters do not."""
-_SPECK = 0.3
-_SKIPPED_WIDTH = 1.0
-"""Blobs smaller than ``_SPECK`` (box heights), or slivers, spread over at most
-``_SKIPPED_WIDTH`` at a segment's end may be skipped as noise before its symbol."""
-_ROW_HEIGHT_CAP = 1.25
-"""A row's text height is at most this many times the sign's median (a detector box that
-swallowed a tall symbol would otherwise inflate it)."""
-_OTHER_BAND = 20.0
-"""Smallest Lab distance between a row's board colour and the sign's for a band of its own."""
-_MIN_CONTRAST = 18.0
-"""Smallest Lab distance (OpenCV 8-bit units) between a row's board and ink colours."""
+_TALL = 1.0
+"""A symbol found on the whole board is at least this many text heights on its long side."""
+_TALL_MAX = 9.0
+"""... and at most this many (larger ink is a panel, a picture or the board's frame)."""
+_TALL_ASPECT = 0.3
+"""Its short side is at least this share of its long side."""
+_PART = 0.25
+"""Pieces of a multi-part symbol are at least this many text heights, and this close."""
+_BESIDE = 3.0
+"""Largest gap (text heights) between a tall symbol and the text it goes with."""
+_ALIGN = 0.8
+"""Lines of one column start (or end) within this many text heights of each other."""
+_RULE_COVER = 0.5
+"""A horizontal rule covers at least this share of the lines it separates."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -77,8 +61,13 @@ class LayoutEntry:
         text_box: (x0, y0, x1, y1) pixels of the text, or None for a symbol without text.
         symbol: The symbol's best match, or None for a text without a symbol.
         symbol_box: (x0, y0, x1, y1) pixels of the symbol, or None.
-        header: The row has no symbol, lies above or below every row that has one, and on
-            a band of another colour than the board's.
+        header: The line has no symbol and lies above every line that has one, or on a
+            band of another colour than the board's.
+        shared: The symbol is not beside this text in its row: it is a tall symbol's, the
+            group's above it, or its column's.
+        follows: Index (in :attr:`SignLayout.entries`) of the line directly above it in the
+            same group, whose name this line may continue; None if there is none.
+        pitch: Distance from ``follows``'s line, in the board's typical line pitches.
     """
 
     row: int
@@ -86,6 +75,9 @@ class LayoutEntry:
     symbol: SymbolMatch | None
     symbol_box: Box | None
     header: bool
+    shared: bool = False
+    follows: int | None = None
+    pitch: float = 0.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -98,260 +90,290 @@ class SignLayout:
 
 
 @dataclass(slots=True)
-class _Blob:
-    x0: int
-    y0: int
-    x1: int
-    y1: int
-    label: int
-
-
-@dataclass(slots=True)
-class _Segment:
-    text: list[_Blob]
+class _Draft:
+    row: int
+    text_box: Box | None
     symbol: SymbolMatch | None
-    symbol_blobs: list[_Blob]
+    symbol_box: Box | None
+    board: np.ndarray
+    own: bool = True
+    follows: int | None = None
+    pitch: float = 0.0
+    header: bool = False
+    tall: int | None = field(default=None)
 
 
-def _line_boxes(boxes: list[Box]) -> list[Box]:
-    """The boxes that define text rows.
-
-    Wide boxes are text lines; one spanning several lines (a detector may join close rows)
-    is cut into strips. Narrow boxes (a symbol the detector took for a word, or a column of
-    symbols) only count where no line is at their height.
-    """
-    lines = [b for b in boxes if b[2] - b[0] >= 1.5 * (b[3] - b[1])]
-    small = [b for b in boxes if b[2] - b[0] < 1.5 * (b[3] - b[1])]
-    if not lines:
-        return small
-    typical = float(np.median([b[3] - b[1] for b in lines]))
-    out: list[Box] = []
-    for x0, y0, x1, y1 in lines:
-        n = int(round((y1 - y0) / typical))
-        if (y1 - y0) < 1.6 * typical or n < 2:
-            out.append((x0, y0, x1, y1))
-            continue
-        step = (y1 - y0) / n
-        out.extend((x0, y0 + k * step, x1, y0 + (k + 1) * step) for k in range(n))
-    for box in small:
-        if box[3] - box[1] > 1.6 * typical:
-            continue
-        if not any(min(box[3], b[3]) - max(box[1], b[1]) > 0.3 * (box[3] - box[1]) for b in out):
-            out.append(box)
-    return out
+@dataclass(frozen=True, slots=True)
+class _Tall:
+    box: Box
+    match: SymbolMatch
 
 
-def _rows_of(boxes: Sequence[Box]) -> list[list[int]]:
-    """Indices of boxes grouped into rows: a box joins the row above it when their vertical
-    extents overlap by more than half of the lower one's height."""
-    order = sorted(range(len(boxes)), key=lambda i: (boxes[i][1] + boxes[i][3]) / 2)
-    rows: list[list[int]] = []
-    for i in order:
-        _, y0, _, y1 = boxes[i]
-        if rows:
-            last = rows[-1]
-            ry0 = float(np.median([boxes[j][1] for j in last]))
-            ry1 = float(np.median([boxes[j][3] for j in last]))
-            if min(y1, ry1) - max(y0, ry0) > 0.5 * min(y1 - y0, ry1 - ry0):
-                last.append(i)
-                continue
-        rows.append([i])
-    return rows
-
-
-def _row_mask(lab: np.ndarray, core: tuple[slice, slice]) -> tuple[np.ndarray, np.ndarray, float]:
-    """Foreground of a row band, its board colour and the board-ink contrast.
-
-    Args:
-        lab: (h, W, 3) the band, Lab.
-        core: The middle of the band's text boxes, where the ink is sure to be text (the
-            band's edges may hold another colour band, the board's edge or the background).
-    """
+def _board_colours(lab: np.ndarray, boxes: Sequence[Box]) -> tuple[np.ndarray, np.ndarray]:
+    """The board's main colour (median of the image) and its ink (far end inside the text)."""
     board = np.median(lab.reshape(-1, 3), axis=0)
-    inner = lab[core]
-    if inner.size == 0:
-        inner = lab
-    distance = np.linalg.norm(inner - board, axis=2)
-    # The ink may cover only a few percent of a band (a short header line): take the
-    # pixels near the far end of the distance range, not a fixed share of the band.
+    inner = [lab[int(b[1]) : int(np.ceil(b[3])), int(b[0]) : int(np.ceil(b[2]))].reshape(-1, 3) for b in boxes]
+    pixels = np.concatenate(inner) if inner else lab.reshape(-1, 3)
+    distance = np.linalg.norm(pixels - board, axis=1)
     far = float(np.quantile(distance, 0.995))
-    ink = np.median(inner[distance >= 0.6 * far], axis=0)
+    ink = np.median(pixels[distance >= 0.6 * far], axis=0)
+    return board, ink
+
+
+def _ink_mask(lab: np.ndarray, board: np.ndarray, ink: np.ndarray) -> np.ndarray | None:
     axis = ink - board
     contrast = float(np.linalg.norm(axis))
-    if contrast < _MIN_CONTRAST:
-        return np.zeros(lab.shape[:2], bool), board, contrast
-    mask = ((lab - board) @ (axis / contrast)) > 0.5 * contrast
-    return mask, board, contrast
+    if contrast < 18.0:
+        return None
+    return ((lab - board) @ (axis / contrast)) > 0.5 * contrast
 
 
-def _blobs(mask: np.ndarray, h: float) -> tuple[list[_Blob], np.ndarray]:
-    """Blobs that may be glyphs or symbol parts, left to right.
+def _overlap(a: Box, b: Box) -> float:
+    """Area of the intersection of two boxes."""
+    return max(0.0, min(a[2], b[2]) - max(a[0], b[0])) * max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
 
-    Dropped: specks; frame lines (tall and thin) and everything beyond the outermost ones
-    near the band's ends (the board's border and what lies outside it); anything running
-    from the band's top to its bottom (glyphs and symbols are shorter than the band), or
-    large and hollow (a frame's corner);
-    separators and colour-band edges (wider than the band is high and thin, or thin and
-    cut by the band's top or bottom); blobs cut by the image edge. (A long blob of
-    normal height is kept: blur can merge the letters of a word into one.)
-    """
+
+def _tall_symbols(mask: np.ndarray, lines: Sequence[Box], h: float, classifier: SymbolClassifier, min_score: float) -> list[_Tall]:
+    """Symbols taller than a text line, outside the lines: ink components (or close groups
+    of them, for a pictogram drawn in pieces) that the classifier names."""
     count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
-    band_h, band_w = mask.shape
-    min_area = max(3.0, 0.004 * h * h)
-    blobs, frames = [], []
+    height, width = mask.shape
+    pieces: list[tuple[int, Box]] = []
     for k in range(1, count):
         x, y, w, hh, area = (int(v) for v in stats[k])
-        if area < min_area:
+        box = (float(x), float(y), float(x + w), float(y + hh))
+        if max(w, hh) < _PART * h or max(w, hh) > _TALL_MAX * h or x == 0 or y == 0 or x + w == width or y + hh == height:
             continue
-        if hh >= 0.8 * band_h and w < 0.2 * h:
-            frames.append((x, x + w))
-            continue
-        if y == 0 and y + hh == band_h:
-            continue  # runs through the whole band: lines of a frame, never a glyph or symbol
-        if (w > 1.5 * band_h or hh > 0.9 * band_h) and area < 0.18 * w * hh:
-            continue  # large and hollow: the corner of a frame or border
-        if w > 1.5 * band_h and hh < 0.2 * band_h:
-            continue  # a line: a separator, the board's edge, the edge of a colour band
-        if x == 0 or x + w == band_w:
-            continue
-        if (y == 0 or y + hh == band_h) and hh < 0.12 * h:
-            continue
-        blobs.append(_Blob(x0=x, y0=y, x1=x + w, y1=y + hh, label=k))
-    left_edge = max((x1 for x0, x1 in frames if x1 < 0.15 * band_w), default=0)
-    right_edge = min((x0 for x0, x1 in frames if x0 > 0.85 * band_w), default=band_w)
-    blobs = [b for b in blobs if b.x0 >= left_edge and b.x1 <= right_edge]
-    blobs.sort(key=lambda b: b.x0)
-    return blobs, labels
-
-
-def _is_sliver(blob: _Blob, h: float) -> bool:
-    """Tiny, a line one or two pixels thick, or a thin upright stroke (what is left of the
-    board's border): never part of a symbol's shape (a travelator's flat bar is kept)."""
-    w, hh = blob.x1 - blob.x0, blob.y1 - blob.y0
-    upright = w <= max(2.0, 0.12 * h) and hh >= 4 * w
-    fragment = min(w, hh) <= 2 and max(w, hh) < 0.4 * h
-    return max(w, hh) < 0.12 * h or upright or fragment
-
-
-def _is_speck(blob: _Blob, h: float) -> bool:
-    """Small, or a sliver (a remnant of a border line): noise, when at the end of a row."""
-    w, hh = blob.x1 - blob.x0, blob.y1 - blob.y0
-    return max(w, hh) < _SPECK * h or _is_sliver(blob, h)
-
-
-def _is_text(blobs: Sequence[_Blob], h: float) -> bool:
-    """Whether what is left of a segment beside its symbol can be a word (not a few specks)."""
-    if not blobs:
-        return False
-    x0, _, x1, _ = _union(blobs)
-    return x1 - x0 >= 0.4 * h or sum(b.y1 - b.y0 >= 0.3 * h for b in blobs) >= 2
-
-
-def _split_segments(blobs: list[_Blob], h: float) -> list[list[_Blob]]:
-    segments: list[list[_Blob]] = []
-    right = -1e9
-    for blob in blobs:
-        if not segments or blob.x0 - right > _SEGMENT_GAP * h:
-            segments.append([blob])
+        if sum(_overlap(box, line) for line in lines) > 0.3 * w * hh:
+            continue  # text, or a symbol the row analysis sees beside its text
+        pieces.append((k, box))
+    groups: list[list[tuple[int, Box]]] = []
+    for piece in sorted(pieces, key=lambda p: -((p[1][2] - p[1][0]) * (p[1][3] - p[1][1]))):
+        grown = (piece[1][0] - _PART * h, piece[1][1] - _PART * h, piece[1][2] + _PART * h, piece[1][3] + _PART * h)
+        home = next((g for g in groups if any(_overlap(grown, q[1]) > 0 for q in g)), None)
+        if home is None:
+            groups.append([piece])
         else:
-            segments[-1].append(blob)
-        right = max(right, blob.x1)
-    return segments
-
-
-def _union(blobs: Sequence[_Blob]) -> tuple[int, int, int, int]:
-    return min(b.x0 for b in blobs), min(b.y0 for b in blobs), max(b.x1 for b in blobs), max(b.y1 for b in blobs)
-
-
-def _group_mask(labels: np.ndarray, blobs: Sequence[_Blob]) -> np.ndarray:
-    x0, y0, x1, y1 = _union(blobs)
-    window = labels[y0:y1, x0:x1]
-    return np.isin(window, [b.label for b in blobs])
-
-
-def _clusters(segment: list[_Blob], h: float) -> list[list[_Blob]]:
-    """Blobs grouped by overlapping horizontal extent: a symbol's parts (an escalator's rail
-    and band, the small arrow over a staircase) overlap, neighbouring letters mostly do not
-    (a kerned pair that does makes a two-part cluster, which only a multi-part symbol can
-    match)."""
-    out: list[list[_Blob]] = []
-    right = -1e9
-    for blob in segment:
-        if out and blob.x0 < right:
-            out[-1].append(blob)
-            right = max(right, blob.x1)
-        else:
-            out.append([blob])
-            right = blob.x1
+            home.append(piece)
+    out: list[_Tall] = []
+    for group in groups:
+        x0 = min(p[1][0] for p in group)
+        y0 = min(p[1][1] for p in group)
+        x1 = max(p[1][2] for p in group)
+        y1 = max(p[1][3] for p in group)
+        long_side, short_side = max(x1 - x0, y1 - y0), min(x1 - x0, y1 - y0)
+        if long_side < _TALL * h or long_side > _TALL_MAX * h or short_side < _TALL_ASPECT * long_side:
+            continue
+        window = labels[int(y0) : int(y1), int(x0) : int(x1)]
+        shape = np.isin(window, [p[0] for p in group])
+        among = MULTI_PART_SYMBOLS if len(group) > 1 else None
+        match = classifier.classify(shape, among=among)
+        if match is not None and match.score >= min_score:
+            out.append(_Tall(box=(x0, y0, x1, y1), match=match))
     return out
 
 
-def _letter_height(blobs: Sequence[_Blob]) -> float | None:
-    """The height of most capitals and ascenders among some text's blobs, or None.
+def _rule_between(mask: np.ndarray | None, upper: Box, lower: Box) -> bool:
+    """A horizontal rule (or the edge of a panel) between two lines of one column.
 
-    From separate letters: their 75th percentile height. From words whose letters blur
-    into one blob: the lowest such blob (a word without descenders spans cap height).
+    Args:
+        mask: Pixels that differ from the board colour (rules are often fainter than the
+            ink: a thin grey line on a white board).
     """
-    letters = [b.y1 - b.y0 for b in blobs if b.x1 - b.x0 <= 1.2 * (b.y1 - b.y0)]
-    if len(letters) >= 3:
-        return float(np.quantile(letters, 0.75))
-    words = [b.y1 - b.y0 for b in blobs if b.x1 - b.x0 > 1.2 * (b.y1 - b.y0)]
-    return float(min(words)) if words else None
+    if mask is None:
+        return False
+    y0, y1 = int(np.ceil(upper[3])), int(lower[1])
+    x0, x1 = int(min(upper[0], lower[0])), int(np.ceil(max(upper[2], lower[2])))
+    if y1 <= y0 or x1 <= x0:
+        return False
+    cover = mask[y0:y1, x0:x1].mean(axis=1)
+    return bool(cover.size and cover.max() >= _RULE_COVER)
 
 
-def _best_symbol(
-    segment: list[_Blob], labels: np.ndarray, h: float, classifier: SymbolClassifier, min_score: float
-) -> tuple[SymbolMatch | None, list[_Blob], list[_Blob]]:
-    """The symbol at either end of a segment: the end's first cluster of blobs, if it looks like one.
+def _same_column(a: Box, b: Box, h: float) -> bool:
+    """Lines aligned on their left edge, their right edge or their centre."""
+    return (abs(a[0] - b[0]) <= _ALIGN * h or abs(a[2] - b[2]) <= _ALIGN * h
+            or abs(a[0] + a[2] - b[0] - b[2]) <= 2 * _ALIGN * h)
 
-    Specks at the very end (a remnant of the board's border, noise beyond the board) are
-    skipped, but only when the end's first cluster is not a symbol.
 
-    Returns:
-        The match (or None), the symbol's blobs, and the skipped specks.
+def _beside(d: _Draft, tall: list[_Tall], same_row: list[_Draft], h: float) -> int | None:
+    """The tall symbol beside a line (overlapping its height, a short gap away, no other
+    text between them), nearest first."""
+    assert d.text_box is not None
+    tx0, ty0, tx1, ty1 = d.text_box
+    best: tuple[float, int] | None = None
+    for k, t in enumerate(tall):
+        sx0, sy0, sx1, sy1 = t.box
+        if min(ty1, sy1) - max(ty0, sy0) < 0.3 * (ty1 - ty0):
+            continue
+        right = sx0 >= tx1 - 0.2 * h
+        gap = sx0 - tx1 if right else tx0 - sx1
+        lo, hi = (tx1, sx0) if right else (sx1, tx0)
+        if not -0.2 * h <= gap <= _BESIDE * h:
+            continue
+        if any(lo < (o.text_box[0] + o.text_box[2]) / 2 < hi for o in same_row if o.text_box is not None):
+            continue
+        if best is None or gap < best[0]:
+            best = (gap, k)
+    return None if best is None else best[1]
+
+
+def _slot_free(mask: np.ndarray | None, symbol_box: Box, line: Box) -> bool:
+    """Whether a line has no ink of its own where a shared symbol sits beside its group
+    (ink there is a symbol of its own that was not recognised: sharing would guess)."""
+    if mask is None:
+        return True
+    x0, x1 = int(symbol_box[0]), int(np.ceil(symbol_box[2]))
+    y0, y1 = int(line[1]), int(np.ceil(line[3]))
+    if min(y1, symbol_box[3]) - max(y0, symbol_box[1]) > 0:
+        return True  # the symbol itself reaches this line
+    window = mask[y0:y1, x0:x1]
+    return window.size == 0 or float(window.mean()) < 0.06
+
+
+def _same_symbol(a: _Draft, b: _Draft) -> bool:
+    """Two lines show one symbol: the same box, or two halves of one cut by row bands."""
+    if a.symbol_box is None or b.symbol_box is None or a.symbol is None or b.symbol is None:
+        return False
+    ax0, ay0, ax1, ay1 = a.symbol_box
+    bx0, by0, bx1, by1 = b.symbol_box
+    return min(ax1, bx1) - max(ax0, bx0) > 0 and min(ay1, by1) - max(ay0, by0) > -2.0
+
+
+def _share(drafts: list[_Draft], tall: list[_Tall], mask: np.ndarray | None, differs: np.ndarray, h: float, pitch: float) -> None:
+    """Give lines without a symbol of their own the tall symbol beside them, their group's
+    symbol, or their column's, and link each line to the line above it that shows the same
+    symbol (so the parser can join a wrapped name).
+
+    A *group* is a run of lines of one column with no rule, colour band or wide gap between
+    them; a group with one symbol gives it to all its lines, one with several passes each
+    down to the lines below it.
     """
-    best: tuple[SymbolMatch | None, list[_Blob], list[_Blob]] = (None, [], [])
-    clusters = _clusters(segment, h)
-    ends = (clusters, clusters[::-1]) if len(clusters) > 1 else (clusters,)
-    for ordered in ends:
-        for skip in range(len(ordered)):
-            skipped = [b for c in ordered[:skip] for b in c]
-            if skipped:
-                x0, _, x1, _ = _union(skipped)
-                if x1 - x0 > _SKIPPED_WIDTH * h or not all(_is_speck(b, h) for b in skipped):
-                    break
-            group = ordered[skip]
-            rest = [b for c in ordered[skip + 1 :] for b in c]
-            match = _symbol_match(group, rest, labels, h, classifier)
-            if match is not None and match.instruction is Instruction.LOCATIONAL and match.score < _PIN_SCORE:
-                match = None  # a blurred upright arrow looks like the pin; the pin must be clear
-            if match is not None and match.score >= min_score:
-                if best[0] is None or match.score > best[0].score:
-                    best = (match, list(group), skipped)
-                break
-    return best
+    order = sorted(range(len(drafts)), key=lambda i: (drafts[i].row, (drafts[i].text_box or drafts[i].symbol_box or (0, 0, 0, 0))[0]))
+    texts = [i for i in order if drafts[i].text_box is not None]
+    for i in texts:
+        d = drafts[i]
+        if d.symbol is None:
+            k = _beside(d, tall, [o for o in drafts if o is not d and o.row == d.row], h)
+            if k is not None:
+                d.symbol, d.symbol_box, d.own, d.tall = tall[k].match, tall[k].box, False, k
+    prev: dict[int, int] = {}
+    for i in texts:
+        d = drafts[i]
+        above = [j for j in texts if drafts[j].row < d.row and _same_column(drafts[j].text_box, d.text_box, h)]
+        if not above:
+            continue
+        j = max(above, key=lambda j: drafts[j].row)
+        p = drafts[j]
+        gap_lines = (d.text_box[1] - p.text_box[3]) / max(pitch, 1.0)
+        band = float(np.linalg.norm(p.board - d.board)) > OTHER_BAND
+        if gap_lines < 1.5 and not band and not _rule_between(differs, p.text_box, d.text_box):
+            prev[i] = j
+    group_of = {i: i for i in texts}
+    for i in texts:
+        if i in prev:
+            group_of[i] = group_of[prev[i]]
+    groups: dict[int, list[int]] = {}
+    for i in texts:
+        groups.setdefault(group_of[i], []).append(i)
+    for members in groups.values():
+        symbols: list[_Draft] = []
+        for i in members:
+            if drafts[i].symbol is not None and not any(_same_symbol(drafts[i], o) for o in symbols):
+                symbols.append(drafts[i])
+        if len(symbols) == 1:
+            src = symbols[0]
+            for i in members:
+                d = drafts[i]
+                if d.symbol is None and _slot_free(mask, src.symbol_box, d.text_box):
+                    d.symbol, d.symbol_box, d.own, d.tall = src.symbol, src.symbol_box, False, src.tall
+            continue
+        for i in members:
+            d = drafts[i]
+            if d.symbol is None and i in prev and drafts[prev[i]].symbol is not None:
+                p = drafts[prev[i]]
+                if _slot_free(mask, p.symbol_box, d.text_box):
+                    d.symbol, d.symbol_box, d.own, d.tall = p.symbol, p.symbol_box, False, p.tall
+    lone = [o for o in drafts if o.symbol is not None and o.text_box is None and o.symbol_box is not None]
+    lone += [_Draft(row=-1, text_box=None, symbol=t.match, symbol_box=t.box, board=np.zeros(3)) for t in tall]
+    for i in texts:
+        d = drafts[i]
+        if d.symbol is not None:
+            continue
+        tx0, ty0, tx1, _ = d.text_box
+        candidates = [(ty0 - o.symbol_box[3], o) for o in lone
+                      if o.symbol_box[3] <= ty0 + 0.3 * h and tx0 - h <= (o.symbol_box[0] + o.symbol_box[2]) / 2 <= tx1 + h
+                      and ty0 - o.symbol_box[3] <= 3 * pitch]
+        if not candidates:
+            continue
+        _, o = min(candidates, key=lambda c: c[0])
+        # The column's symbol must sit between this line and the line above it, if any.
+        j = prev.get(i)
+        if j is None or o.symbol_box[1] >= drafts[j].text_box[3]:
+            d.symbol, d.symbol_box, d.own = o.symbol, o.symbol_box, False
+            for m in groups[group_of[i]]:
+                if drafts[m].symbol is None and drafts[m].text_box[1] > ty0:
+                    drafts[m].symbol, drafts[m].symbol_box, drafts[m].own = o.symbol, o.symbol_box, False
+    column_pitch = _name_step([_pitch(drafts[j], drafts[i], 1.0) for i, j in prev.items()], pitch)
+    for i, j in prev.items():
+        if _same_symbol(drafts[i], drafts[j]):
+            drafts[i].follows, drafts[i].pitch = j, _pitch(drafts[j], drafts[i], column_pitch)
 
 
-def _symbol_match(
-    group: list[_Blob], rest: list[_Blob], labels: np.ndarray, h: float, classifier: SymbolClassifier
-) -> SymbolMatch | None:
-    """The classifier's answer for a cluster, or None when its size or shape rules out a symbol."""
-    group = [b for b in group if not _is_sliver(b, h)] or group
-    x0, y0, x1, y1 = _union(group)
-    w, hh = x1 - x0, y1 - y0
-    extent = max(w, hh)
-    if w > _SYMBOL_MAX_WIDTH * h or extent < _SYMBOL_MIN_EXTENT * h or min(w, hh) < _SYMBOL_MIN_ASPECT * extent:
-        return None
-    letters = _letter_height(rest)
-    if letters is not None and extent < _GLYPH_RATIO * letters:
-        return None  # no larger than the letters beside it: a glyph ("1", "A"), not a symbol
-    if rest and min(max(b.x0 - x1, x0 - b.x1) for b in rest) < _SYMBOL_GAP * h:
-        return None  # touching its neighbour like letters of a word do
-    parts = sum(1 for b in group if not _is_speck(b, h))
-    # Pieces enclosed by another (a lift's triangles in its frame) do not make a shape multi-part.
-    parts -= sum(1 for b in group if any(o is not b and o.x0 <= b.x0 and b.x1 <= o.x1 and o.y0 <= b.y0 and b.y1 <= o.y1 for o in group))
-    among = MULTI_PART_SYMBOLS if parts > 1 else None
-    return classifier.classify(_group_mask(labels, group), among=among)
+def _distinct(drafts: list[_Draft]) -> list[_Draft]:
+    """Drop a text that another entry's text already covers (two detector boxes for one
+    line can make two rows of it)."""
+    def area(b: Box) -> float:
+        return max(1.0, (b[2] - b[0]) * (b[3] - b[1]))
+
+    out: list[_Draft] = []
+    for d in drafts:
+        if d.text_box is not None:
+            twin = next((o for o in out if o.text_box is not None
+                         and _overlap(o.text_box, d.text_box) >= 0.6 * min(area(o.text_box), area(d.text_box))), None)
+            if twin is not None:
+                # Keep the fuller view of the line (a row band may have cut the other).
+                if area(d.text_box) > area(twin.text_box):
+                    twin.text_box, twin.row, twin.board = d.text_box, d.row, d.board
+                if twin.symbol is None and d.symbol is not None:
+                    twin.symbol, twin.symbol_box = d.symbol, d.symbol_box
+                continue
+        out.append(d)
+    return out
+
+
+def _pitch(upper: _Draft, lower: _Draft, pitch: float) -> float:
+    assert upper.text_box is not None and lower.text_box is not None
+    cu = (upper.text_box[1] + upper.text_box[3]) / 2
+    cl = (lower.text_box[1] + lower.text_box[3]) / 2
+    return float((cl - cu) / max(pitch, 1.0))
+
+
+def _name_step(steps: Sequence[float], row_pitch: float) -> float:
+    """The usual step between two names of one column, pixels.
+
+    From the steps between linked lines: when they fall in two clusters (the lower at most
+    1/1.2 of the upper, which holds at least two steps), the upper one's median (the lower
+    are the lines of wrapped names); else the larger of their median and the board's row
+    pitch.
+    """
+    if not steps:
+        return row_pitch
+    s = np.sort(np.asarray(steps, np.float64))
+    if len(s) >= 3:
+        ratios = s[1:] / np.maximum(s[:-1], 1e-6)
+        k = int(np.argmax(ratios))
+        if ratios[k] > 1.2 and len(s) - (k + 1) >= 2:
+            return float(np.median(s[k + 1 :]))
+    return max(float(np.median(s)), row_pitch)
+
+
+def _typical_pitch(rows: Sequence[Row]) -> float:
+    """The usual distance between the lines of two names: the upper quartile of the steps
+    between row centres (lines of one wrapped name sit closer)."""
+    centres = sorted((r.y0 + r.y1) / 2 for r in rows)
+    steps = np.diff(centres)
+    return float(np.quantile(steps, 0.75)) if len(steps) else 0.0
 
 
 def analyse_layout(
@@ -359,7 +381,7 @@ def analyse_layout(
     text_boxes: Sequence[Box],
     classifier: SymbolClassifier,
     *,
-    min_symbol_score: float = 0.7,
+    min_symbol_score: float = 0.5,
 ) -> SignLayout:
     """Rows, symbols and texts of a frontal sign image.
 
@@ -368,91 +390,62 @@ def analyse_layout(
         text_boxes: (x0, y0, x1, y1) pixel boxes of the detected text lines; a box may
             include the line's symbol (detectors often take an arrow for a glyph).
         classifier: The symbol classifier.
-        min_symbol_score: Lowest prototype correlation accepted as a symbol.
+        min_symbol_score: Lowest classifier probability accepted as a symbol.
 
     Returns:
         The layout; entries without text (a lone symbol) are kept so callers can report them.
     """
-    height, width = rgb.shape[:2]
-    boxes = _line_boxes([b for b in text_boxes if b[2] - b[0] >= 2 and b[3] - b[1] >= 4])
+    boxes = line_boxes([b for b in text_boxes if b[2] - b[0] >= 2 and b[3] - b[1] >= 4])
     lab = cv2.cvtColor(rgb, cv2.COLOR_RGB2Lab).astype(np.float32)
     failures: list[str] = []
-    per_row: list[tuple[int, int, list[_Segment], np.ndarray]] = []
-    typical_h = float(np.median([b[3] - b[1] for b in boxes])) if boxes else 0.0
-    high = _ROW_HEIGHT_CAP
-    for members in _rows_of(boxes):
-        # A line without ascenders or descenders ("EXIT 7") has a low box; its symbol is
-        # as tall as anyone's, so the band is never lower than the sign's typical line.
-        h = float(np.median([boxes[i][3] - boxes[i][1] for i in members]))
-        h = min(max(h, typical_h), high * typical_h)
-        cy = float(np.median([(boxes[i][1] + boxes[i][3]) / 2 for i in members]))
-        y0 = max(0, int(round(cy - _BAND_HALF * h)))
-        y1 = min(height, int(round(cy + _BAND_HALF * h)) + 1)
-        if y1 - y0 < 4:
-            continue
-        core_y = slice(max(0, int(cy - 0.25 * h) - y0), max(1, int(cy + 0.25 * h) - y0 + 1))
-        core_x = slice(max(0, int(min(boxes[i][0] for i in members))), int(max(boxes[i][2] for i in members)) + 1)
-        mask, board, contrast = _row_mask(lab[y0:y1], (core_y, core_x))
-        if contrast < _MIN_CONTRAST:
+    if not boxes:
+        return SignLayout(entries=(), rows=0)
+    typical_h = float(np.median([b[3] - b[1] for b in boxes]))
+    board, ink = _board_colours(lab, boxes)
+    mask = _ink_mask(lab, board, ink)
+    contrast = float(np.linalg.norm(ink - board))
+    differs = np.linalg.norm(lab - board, axis=2) > max(12.0, 0.2 * contrast)
+    tall = _tall_symbols(mask, boxes, typical_h, classifier, min_symbol_score) if mask is not None else []
+    rows: list[Row] = []
+    for members in rows_of(boxes):
+        row = analyse_row(lab, [boxes[i] for i in members], typical_h, classifier, min_symbol_score, exclude=[t.box for t in tall])
+        if row is None:
+            cy = float(np.median([(boxes[i][1] + boxes[i][3]) / 2 for i in members]))
             failures.append(f"row at y={cy:.0f}: no contrast between board and ink")
             continue
-        blobs, labels = _blobs(mask, h)
-        segments = []
-        for seg in _split_segments(blobs, h):
-            match, group, specks = _best_symbol(seg, labels, h, classifier, min_symbol_score)
-            chosen = {b.label for b in (*group, *specks)}
-            text = [b for b in seg if b.label not in chosen]
-            if not _is_text(text, h) or all(_is_speck(b, h) for b in text):
-                if match is None:
-                    continue  # specks: noise, or what is left of a frame
-                text = []
-            segments.append(_Segment(text=text, symbol=match, symbol_blobs=group))
-        per_row.append((y0, y1, _pair(segments), board))
-    symbol_rows = [k for k, (_, _, segs, _) in enumerate(per_row) if any(s.symbol is not None for s in segs)]
-    boards = [board for k, (_, _, _, board) in enumerate(per_row) if k in symbol_rows or not symbol_rows]
-    main_board = np.median(np.stack(boards), axis=0) if boards else None
-    entries: list[LayoutEntry] = []
-    for k, (y0, y1, segs, board) in enumerate(per_row):
-        other_band = main_board is not None and float(np.linalg.norm(board - main_board)) > _OTHER_BAND
-        # A line above every symbol row is a "you are here" line only when it sits on a band
-        # of its own colour; on the board's colour it is more likely a row whose symbol was
-        # missed, and reporting it beats guessing "locational".
-        # Header bands are at the board's top or bottom, never between rows with symbols.
-        outside = not symbol_rows or k < symbol_rows[0] or k > symbol_rows[-1]
-        header = k not in symbol_rows and other_band and outside
-        for seg in segs:
+        rows.append(row)
+    drafts: list[_Draft] = []
+    for k, row in enumerate(rows):
+        for seg in row.segments:
             text_box = symbol_box = None
             if seg.text:
-                tx0, ty0, tx1, ty1 = _union(seg.text)
-                text_box = (float(tx0), float(y0 + ty0), float(tx1), float(y0 + ty1))
+                tx0, ty0, tx1, ty1 = union(seg.text)
+                text_box = (float(tx0), float(row.y0 + ty0), float(tx1), float(row.y0 + ty1))
             if seg.symbol is not None:
-                sx0, sy0, sx1, sy1 = _union(seg.symbol_blobs)
-                symbol_box = (float(sx0), float(y0 + sy0), float(sx1), float(y0 + sy1))
-            entries.append(LayoutEntry(row=k, text_box=text_box, symbol=seg.symbol, symbol_box=symbol_box, header=header))
-    return SignLayout(entries=tuple(entries), rows=len(per_row), failures=tuple(failures))
+                sx0, sy0, sx1, sy1 = union(seg.symbol_blobs)
+                symbol_box = (float(sx0), float(row.y0 + sy0), float(sx1), float(row.y0 + sy1))
+            drafts.append(_Draft(row=k, text_box=text_box, symbol=seg.symbol, symbol_box=symbol_box, board=row.board))
+    drafts = _distinct(drafts)
+    _share(drafts, tall, mask, differs, typical_h, _typical_pitch(rows) or 1.5 * typical_h)
+    _mark_headers(drafts, rows)
+    entries = tuple(
+        LayoutEntry(row=d.row, text_box=d.text_box, symbol=d.symbol, symbol_box=d.symbol_box, header=d.header,
+                    shared=not d.own, follows=d.follows, pitch=d.pitch)
+        for d in drafts
+    )
+    return SignLayout(entries=entries, rows=len(rows), failures=tuple(failures))
 
 
-def _pair(segments: list[_Segment]) -> list[_Segment]:
-    """Give text-only segments of a row the symbol-only segments nearest to them (closest
-    pairs first), so a symbol set apart from its text (symbols on the right) finds it."""
-    lone = [j for j, s in enumerate(segments) if s.symbol is not None and not s.text]
-    texts = [i for i, s in enumerate(segments) if s.text and s.symbol is None]
-    if not lone or not texts:
-        return segments
-    pairs = []
-    for i in texts:
-        tx0, _, tx1, _ = _union(segments[i].text)
-        for j in lone:
-            sx0, _, sx1, _ = _union(segments[j].symbol_blobs)
-            pairs.append((max(sx0 - tx1, tx0 - sx1, 0), i, j))
-    pairs.sort()
-    taken_text: set[int] = set()
-    taken_symbol: set[int] = set()
-    out = list(segments)
-    for _, i, j in pairs:
-        if i in taken_text or j in taken_symbol:
+def _mark_headers(drafts: list[_Draft], rows: Sequence[Row]) -> None:
+    """Lines without a symbol above every line with one, or on a band of another colour."""
+    with_symbol = [d for d in drafts if d.symbol is not None]
+    boards = [d.board for d in with_symbol] or [r.board for r in rows]
+    main = np.median(np.stack(boards), axis=0) if boards else None
+    top = min((d.row for d in with_symbol), default=None)
+    for d in drafts:
+        if d.symbol is not None or d.text_box is None:
             continue
-        taken_text.add(i)
-        taken_symbol.add(j)
-        out[i] = _Segment(text=segments[i].text, symbol=segments[j].symbol, symbol_blobs=segments[j].symbol_blobs)
-    return [seg for k, seg in enumerate(out) if k not in taken_symbol]
+        other_band = main is not None and float(np.linalg.norm(d.board - main)) > OTHER_BAND
+        # With no symbol found at all, only a band of its own makes a line a header: the
+        # board's symbols may all have been missed, and reporting beats guessing.
+        d.header = other_band or (top is not None and d.row < top)

@@ -3,14 +3,17 @@
 Steps, on a frontal (or rectified) image of one board:
 
 1. rapidocr's detector finds the text lines (:class:`~signscene.signs.ocr.RapidOcrEngine`);
-2. :func:`~signscene.signs.layout.analyse_layout` groups them into rows, binarises each
-   row against its own board colour, finds each row's symbol by template matching against
-   our symbol artwork (:class:`~signscene.signs.classify.SymbolClassifier`) and cuts the
-   symbol off the text;
-3. the recogniser reads each text crop (symbol removed);
-4. each text becomes a cue with its symbol's instruction; header rows (above every symbol
-   row) and lines that read like a level or zone without a symbol are ``locational``.
-   Anything else (a text without a symbol, an unreadable line) is recorded as a failure.
+2. :func:`~signscene.signs.layout.analyse_layout` finds the symbols (a small CNN,
+   :class:`~signscene.signs.classify.SymbolClassifier`, trained on artwork the benchmark
+   never shows) and decides which symbol each line belongs to: the one beside it, its
+   group's (several names under one arrow), or its column's (an arrow over a column);
+3. the recogniser reads each text crop (symbol removed); words at a line's ends that are
+   an arrow read as text (``>``, ``^``, ``->``) are dropped;
+4. each text becomes a cue with its symbol's instruction; a line that continues the name
+   above it (:func:`continues_name`) is joined to it; header lines (above every symbol,
+   or on a band of their own) and lines that read like a level or zone without a symbol
+   are ``locational``. Anything else (a text without a symbol, an unreadable line) is
+   recorded as a failure, never guessed.
 """
 
 from __future__ import annotations
@@ -28,10 +31,10 @@ from signscene.signs.base import ParseResult, check_sign_image
 from signscene.signs.classify import SymbolClassifier
 from signscene.signs.layout import LayoutEntry, SignLayout, analyse_layout
 from signscene.signs.ocr import RapidOcrEngine
-from signscene.signs.text import MAX_CUES, clean_cues, clean_location, is_locational_text
+from signscene.signs.text import MAX_CUES, clean_cues, clean_location, is_locational_text, strip_symbol_tokens
 from signscene.types import Cue
 
-__all__ = ["OfflineSignParser"]
+__all__ = ["OfflineSignParser", "continues_name"]
 
 log = logging.getLogger(__name__)
 
@@ -48,8 +51,8 @@ class OfflineSignParser:
 
     Args:
         ocr: The OCR engine (default: rapidocr, one thread).
-        classifier: The symbol classifier (default: every symbol of our artwork).
-        min_symbol_score: Lowest template correlation accepted as a symbol.
+        classifier: The symbol classifier (default: every instruction's symbol).
+        min_symbol_score: Lowest classifier probability accepted as a symbol.
         min_text_score: Lines the recogniser is less sure of are left out (the paper's
             "if the text is illegible, do not consider it").
         max_side_px: The image is shrunk to at most this long side for detection and
@@ -68,7 +71,7 @@ class OfflineSignParser:
         *,
         ocr: RapidOcrEngine | None = None,
         classifier: SymbolClassifier | None = None,
-        min_symbol_score: float = 0.7,
+        min_symbol_score: float = 0.5,
         min_text_score: float = 0.5,
         max_side_px: int = 640,
     ) -> None:
@@ -105,6 +108,8 @@ class OfflineSignParser:
                         "symbol": None if p.entry.symbol is None else p.entry.symbol.instruction.value,
                         "symbol_score": None if p.entry.symbol is None else round(p.entry.symbol.score, 3),
                         "header": p.entry.header,
+                        "shared": p.entry.shared,
+                        "follows": p.entry.follows,
                     }
                     for p in places
                 ],
@@ -136,23 +141,70 @@ class OfflineSignParser:
         ]
 
 
+_JOIN_END_WORDS = frozenset({"OF", "FOR", "AND", "TO", "THE", "AT", "ON", "IN", "DE", "&"})
+_JOIN_END_CHARS = ",&-/+@("
+_JOIN_START_CHARS = "(&@/-+"
+_TIGHT_PITCH = 0.82
+"""A line closer than this (in the board's typical line pitch) to the one above continues it."""
+
+
+def continues_name(above: str, line: str, pitch: float) -> bool:
+    """Whether ``line`` is the second line of the name ``above`` rather than a name of its own.
+
+    A name wraps where the first line ends in a joining word or mark ("... CENTRE FOR",
+    "WARDS 20 TO", "ORCHARD MRT,"), where the next line starts as a continuation does
+    ("(EXIT C)", "@B1/B2", "& DENTAL", a lower-case word), or where the lines sit closer
+    together than the board's lines usually do.
+
+    Example:
+        >>> continues_name("NATIONAL CENTRE FOR", "ORAL HEALTH", 1.0)
+        True
+        >>> continues_name("PHARMACY", "TOILETS", 1.0)
+        False
+    """
+    a, b = above.strip(), line.strip()
+    if not a or not b:
+        return False
+    if a[-1] in _JOIN_END_CHARS or a.split()[-1].upper() in _JOIN_END_WORDS:
+        return True
+    if b[0] in _JOIN_START_CHARS or b[0].islower():
+        return True
+    return 0.0 < pitch < _TIGHT_PITCH
+
+
 def _assemble(places: list[_Place], min_text_score: float) -> tuple[tuple[Cue, ...], list[str]]:
     failures: list[str] = []
     cues: list[Cue] = []
-    for place in places:
+    cue_of: dict[int, int] = {}
+    raw: dict[int, tuple[str, str]] = {}
+    """Each cue's name and its last line as read (cleaning drops a trailing comma)."""
+    for k, place in enumerate(places):
         entry = place.entry
         if entry.text_box is None:
-            if entry.symbol is not None:
+            if entry.symbol is not None and not any(p.entry.symbol_box == entry.symbol_box and p.entry.text_box is not None for p in places):
                 failures.append(f"row {entry.row}: a {entry.symbol.instruction.value} symbol without text")
             continue
-        location = clean_location(place.text)
+        line = strip_symbol_tokens(place.text)
+        location = clean_location(line)
         if location is None or place.score < min_text_score:
             failures.append(f"row {entry.row}: unreadable text (score {place.score:.2f})")
             continue
+        if entry.follows is not None and entry.follows in cue_of:
+            j = cue_of[entry.follows]
+            name, last = raw[j]
+            if continues_name(last, line, entry.pitch):
+                joined = clean_location(f"{name} {line}")
+                if joined is not None:
+                    cues[j] = Cue(location=joined, instruction=cues[j].instruction)
+                    cue_of[k], raw[j] = j, (f"{name} {line}", line)
+                    continue
+        raw[len(cues)] = (line, line)
         if entry.symbol is not None:
+            cue_of[k] = len(cues)
             cues.append(Cue(location=location, instruction=entry.symbol.instruction))
             continue
         if entry.header or is_locational_text(location):
+            cue_of[k] = len(cues)
             cues.append(Cue(location=location, instruction=Instruction.LOCATIONAL))
             continue
         failures.append(f"row {entry.row}: no symbol for {location!r}")

@@ -39,6 +39,7 @@ __all__ = [
     "clean_location",
     "is_locational_text",
     "location_key",
+    "strip_symbol_tokens",
 ]
 
 MAX_LOCATION_CHARS = 80
@@ -95,6 +96,29 @@ def clean_location(text: str, *, max_chars: int = MAX_LOCATION_CHARS) -> str | N
     if not any(ch.isalnum() for ch in joined):
         return None
     return joined
+
+
+_SYMBOL_TOKEN = re.compile(r"^(?:[<>^=~\-\u2190-\u21ff\u27f0-\u27ff\u2900-\u297f\u2b00-\u2bff\u203a\u2039\u00bb\u00ab]+|v)$")
+
+
+def strip_symbol_tokens(text: str) -> str:
+    """Drop the words at either end of an OCR line that are an arrow read as text.
+
+    A recogniser reads arrows as ``>``, ``<``, ``^``, ``->``, ``v``, ``»`` or an arrow
+    character; such a token at the start or end of a line is never part of a place name.
+
+    Example:
+        >>> strip_symbol_tokens("-> TOWER C ^")
+        'TOWER C'
+        >>> strip_symbol_tokens("EXIT 7")
+        'EXIT 7'
+    """
+    words = text.split()
+    while words and _SYMBOL_TOKEN.match(words[0]):
+        words.pop(0)
+    while words and _SYMBOL_TOKEN.match(words[-1]):
+        words.pop()
+    return " ".join(words)
 
 
 def location_key(text: str) -> str:

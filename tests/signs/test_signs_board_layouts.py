@@ -1,0 +1,80 @@
+"""The offline parser on real board layouts, painted with the simulator's held-out artwork.
+
+Each layout of :class:`signscene.sim.boards.BoardLayoutKind`: one symbol per row (left or
+right), several names under one arrow between rules, a header band, arrows over columns,
+two panels side by side, a 16-row board; plus a name wrapped onto two lines and a thin
+arrow that the recogniser reads as the digit 7.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from signscene.instructions import Instruction as I
+from signscene.signs import OfflineSignParser, score_sign
+from signscene.signs.offline import continues_name
+from signscene.sim.board_families import get_family
+from signscene.sim.boards import BoardLayoutKind as L
+from signscene.sim.boards import paint_board
+
+
+@pytest.fixture(scope="module")
+def parser() -> OfflineSignParser:
+    return OfflineSignParser()
+
+
+def _read(parser: OfflineSignParser, board) -> tuple[int, int, list, list]:  # noqa: ANN001
+    result = parser.parse(board.image)
+    truth: dict[str, list[str]] = {}
+    for cue in board.cues:
+        truth.setdefault(cue.instruction.value, []).append(cue.location)
+    score = score_sign(result.cues, truth)
+    got = [(c.location, c.instruction.value) for c in result.cues]
+    want = [(c.location, c.instruction.value) for c in board.cues]
+    return score.correct, len(board.cues), got, want
+
+
+CASES = {
+    "rows-left": ((), [(I.LEFT, ["PHARMACY"]), (I.FORWARD_RIGHT, ["TOWER C"]), (I.UP_ESCALATOR, ["LEVEL 3 CLINICS"]), (I.BACKWARDS, ["TAXI STAND"])], "hospital_blue", L.ROWS),
+    "rows-right": ((), [(I.RIGHT, ["Food Court"]), (I.FORWARD, ["Cinema @L5"]), (I.LIFT, ["Car Park B1/B2"])], "mall_white", L.ROWS),
+    "grouped": (("LEVEL 2",), [(I.LEFT, ["WARD 21", "WARD 22", "DAY SURGERY"]), (I.RIGHT, ["RADIOLOGY", "PHARMACY"]), (I.FORWARD, ["MAIN LOBBY"])], "mall_gold", L.GROUPED),
+    "header": (("ORCHARD GATE STATION",), [(I.FORWARD_LEFT, ["EXIT A"]), (I.DOWN_ESCALATOR, ["PLATFORMS 1 AND 2"]), (I.RIGHT, ["BUS INTERCHANGE"])], "metro_white", L.HEADER),
+    "columns": ((), [(I.FORWARD_LEFT, ["Lecture Hall", "Library"]), (I.FORWARD, ["Main Office"]), (I.FORWARD_RIGHT, ["Sports Hall", "Canteen"])], "clinic_teal", L.COLUMNS),
+    "panels": ((), [(I.LEFT, ["GATE A"]), (I.RIGHT, ["GATE B"]), (I.FORWARD, ["TRANSFER DESK"]), (I.BACKWARDS, ["BAGGAGE CLAIM"])], "civic_serif", L.PANELS),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_each_layout_is_read(parser: OfflineSignParser, case: str) -> None:
+    header, groups, family, layout = CASES[case]
+    board = paint_board(header, groups, family=get_family(family), layout=layout, row_px=48)
+    right, total, got, want = _read(parser, board)
+    assert right >= total - 1, (got, want)
+
+
+def test_a_sixteen_row_board(parser: OfflineSignParser) -> None:
+    arrows = [I.FORWARD, I.LEFT, I.RIGHT, I.FORWARD_LEFT, I.FORWARD_RIGHT, I.BACKWARDS_LEFT, I.BACKWARDS_RIGHT, I.BACKWARDS]
+    names = ["WARD 11", "WARD 12", "CLINIC 3A", "CLINIC 3B", "PHARMACY", "RADIOLOGY", "LABORATORY", "CAFE",
+             "ATM", "TOILETS", "PRAYER ROOM", "MAIN LOBBY", "TAXI STAND", "BUS BAY", "CAR PARK", "POST OFFICE"]
+    groups = [(arrows[k % len(arrows)], [n]) for k, n in enumerate(names)]
+    board = paint_board((), groups, family=get_family("mall_white"), layout=L.LONG, row_px=40)
+    right, total, got, want = _read(parser, board)
+    assert total == 16
+    assert right >= 14, (got, want)
+
+
+def test_thin_arrow_is_not_read_as_text(parser: OfflineSignParser) -> None:
+    """A thin line-and-chevron arrow (which recognisers read as '7') is a symbol, never text."""
+    board = paint_board((), [(I.FORWARD_RIGHT, ["TOWER C"]), (I.FORWARD_LEFT, ["TOWER D"])], family=get_family("mall_white"), layout=L.ROWS, row_px=48)
+    result = parser.parse(board.image)
+    assert {(c.location.upper(), c.instruction) for c in result.cues} == {("TOWER C", I.FORWARD_RIGHT), ("TOWER D", I.FORWARD_LEFT)}
+    assert not any(c.location.startswith(("7", ">", "^")) for c in result.cues)
+
+
+def test_a_wrapped_name_is_one_cue() -> None:
+    assert continues_name("NATIONAL CENTRE FOR", "ORAL HEALTH, SINGAPORE", 1.0)
+    assert continues_name("WARDS 20", "(EXIT C)", 1.0)
+    assert continues_name("ORCHARD MRT", "@B1/B2", 1.0)
+    assert continues_name("Dental", "Suite Office", 0.6)
+    assert not continues_name("PHARMACY", "RADIOLOGY", 1.0)
+    assert not continues_name("", "RADIOLOGY", 0.5)
