@@ -281,6 +281,19 @@ def _share(drafts: list[_Draft], tall: list[_Tall], mask: np.ndarray | None, dif
         for i in members:
             if drafts[i].symbol is not None and not any(_same_symbol(drafts[i], o) for o in symbols):
                 symbols.append(drafts[i])
+        if not symbols and len(members) > 1:
+            # A symbol set beside the middle of its list may reach none of the lines alone.
+            span = _Draft(row=drafts[members[0]].row, board=drafts[members[0]].board, symbol=None, symbol_box=None,
+                          text_box=(min(drafts[i].text_box[0] for i in members), min(drafts[i].text_box[1] for i in members),
+                                    max(drafts[i].text_box[2] for i in members), max(drafts[i].text_box[3] for i in members)))
+            others = [o for o in drafts if o.text_box is not None and all(o is not drafts[i] for i in members)
+                      and min(o.text_box[3], span.text_box[3]) - max(o.text_box[1], span.text_box[1]) > 0]
+            k = _beside(span, tall, others, h)
+            if k is not None:
+                for i in members:
+                    d = drafts[i]
+                    d.symbol, d.symbol_box, d.own, d.tall = tall[k].match, tall[k].box, False, k
+                continue
         if len(symbols) == 1:
             src = symbols[0]
             for i in members:
@@ -301,9 +314,23 @@ def _share(drafts: list[_Draft], tall: list[_Tall], mask: np.ndarray | None, dif
         if d.symbol is not None:
             continue
         tx0, ty0, tx1, _ = d.text_box
+
+        def between(o: _Draft) -> bool:
+            """Another line, or a rule, lies between a symbol and the line under it."""
+            sy1 = o.symbol_box[3]
+            lines = any(m.text_box is not None and m is not d and sy1 <= m.text_box[1] and m.text_box[3] <= ty0
+                        and min(m.text_box[2], tx1) - max(m.text_box[0], tx0) > 0 and m.symbol_box != o.symbol_box
+                        for m in drafts)
+            if lines:
+                return True
+            under = [m.text_box for m in drafts if m.text_box is not None and m.text_box[1] >= sy1
+                     and min(m.text_box[2], tx1) - max(m.text_box[0], tx0) > 0]
+            first = min(under, key=lambda b: b[1], default=d.text_box)
+            return _rule_between(differs, o.symbol_box, first)
+
         candidates = [(ty0 - o.symbol_box[3], o) for o in lone
                       if o.symbol_box[3] <= ty0 + 0.3 * h and tx0 - h <= (o.symbol_box[0] + o.symbol_box[2]) / 2 <= tx1 + h
-                      and ty0 - o.symbol_box[3] <= 3 * pitch]
+                      and ty0 - o.symbol_box[3] <= 3 * pitch and not between(o)]
         if not candidates:
             continue
         _, o = min(candidates, key=lambda c: c[0])
@@ -352,10 +379,11 @@ def _pitch(upper: _Draft, lower: _Draft, pitch: float) -> float:
 def _name_step(steps: Sequence[float], row_pitch: float) -> float:
     """The usual step between two names of one column, pixels.
 
-    From the steps between linked lines: when they fall in two clusters (the lower at most
-    1/1.2 of the upper, which holds at least two steps), the upper one's median (the lower
-    are the lines of wrapped names); else the larger of their median and the board's row
-    pitch.
+    From the steps between linked lines (one column, no rule or band between): when they
+    fall in two clusters (the lower at most 1/1.3 of the upper, which holds at least two
+    steps), the upper one's median (the lower are the lines of wrapped names); else their
+    median; the board's row pitch when no lines are linked. (Lines of one name with a rule
+    above and below are not told from a list of two names by their spacing alone.)
     """
     if not steps:
         return row_pitch
@@ -363,9 +391,9 @@ def _name_step(steps: Sequence[float], row_pitch: float) -> float:
     if len(s) >= 3:
         ratios = s[1:] / np.maximum(s[:-1], 1e-6)
         k = int(np.argmax(ratios))
-        if ratios[k] > 1.2 and len(s) - (k + 1) >= 2:
+        if ratios[k] > 1.3 and len(s) - (k + 1) >= 2:
             return float(np.median(s[k + 1 :]))
-    return max(float(np.median(s)), row_pitch)
+    return float(np.median(s))
 
 
 def _typical_pitch(rows: Sequence[Row]) -> float:
@@ -405,7 +433,9 @@ def analyse_layout(
     mask = _ink_mask(lab, board, ink)
     contrast = float(np.linalg.norm(ink - board))
     differs = np.linalg.norm(lab - board, axis=2) > max(12.0, 0.2 * contrast)
-    tall = _tall_symbols(mask, boxes, typical_h, classifier, min_symbol_score) if mask is not None else []
+    # Only wide boxes are text lines for sure; a narrow one may be a symbol the detector took for a word.
+    wide = [b for b in boxes if b[2] - b[0] >= 1.5 * (b[3] - b[1])]
+    tall = _tall_symbols(mask, wide, typical_h, classifier, min_symbol_score) if mask is not None else []
     rows: list[Row] = []
     for members in rows_of(boxes):
         row = analyse_row(lab, [boxes[i] for i in members], typical_h, classifier, min_symbol_score, exclude=[t.box for t in tall])
