@@ -34,13 +34,16 @@ _OUT = Path(__file__).resolve().parents[1] / "src" / "signscene" / "signs" / "mo
 _NONE = len(CLASS_NAMES) - 1
 _NONE_SHARE = 0.25
 _REFERENCE_SHARE = 0.12
+_HARD = {"stairs", "up-stairs", "down-stairs", "escalator", "up-escalator", "down-escalator", "travelator", "lift"}
+_CLASS_WEIGHTS = np.asarray([1.6 if c in _HARD else 1.0 for c in CLASS_NAMES[:-1]]) / sum(1.6 if c in _HARD else 1.0 for c in CLASS_NAMES[:-1])
+"""Pictograms vary more than arrows: they are drawn more often."""
 
 
 def _sample(rng: np.random.Generator) -> tuple[np.ndarray, int] | None:
     if rng.random() < _NONE_SHARE:
         label, mask = _NONE, random_clutter_mask(rng)
     else:
-        label = int(rng.integers(_NONE))
+        label = int(rng.choice(_NONE, p=_CLASS_WEIGHTS))
         instr = Instruction(CLASS_NAMES[label])
         if rng.random() < _REFERENCE_SHARE:
             size = 128

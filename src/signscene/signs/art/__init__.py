@@ -1,0 +1,1 @@
+"""Building blocks of the procedural training art (:mod:`signscene.signs.symbol_art`)."""

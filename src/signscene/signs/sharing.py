@@ -1,0 +1,275 @@
+"""Which symbol a line without one of its own belongs to, on a board's layout.
+
+The board-level half of :func:`signscene.signs.layout.analyse_layout`: a tall symbol beside
+a line or beside the middle of a list of names; the one symbol of a group of lines (one
+column, no rule, colour band or wide gap between them); the symbol over a column of names.
+Each line is linked to the line above it that shows the same symbol, with their spacing, so
+the parser can join a wrapped name.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from signscene.signs.classify import SymbolMatch
+from signscene.signs.rows import OTHER_BAND, Box
+
+__all__ = ["Draft", "Tall", "distinct", "line_pitch", "overlap", "rule_between", "share_symbols"]
+
+_BESIDE = 3.0
+"""Largest gap (text heights) between a tall symbol and the text it goes with."""
+_ALIGN = 0.8
+"""Lines of one column start (or end) within this many text heights of each other."""
+_RULE_COVER = 0.5
+"""A horizontal rule covers at least this share of the lines it separates."""
+
+
+@dataclass(slots=True)
+class Draft:
+    row: int
+    text_box: Box | None
+    symbol: SymbolMatch | None
+    symbol_box: Box | None
+    board: np.ndarray
+    own: bool = True
+    follows: int | None = None
+    pitch: float = 0.0
+    header: bool = False
+    tall: int | None = field(default=None)
+
+
+@dataclass(frozen=True, slots=True)
+class Tall:
+    box: Box
+    match: SymbolMatch
+
+
+def overlap(a: Box, b: Box) -> float:
+    """Area of the intersection of two boxes."""
+    return max(0.0, min(a[2], b[2]) - max(a[0], b[0])) * max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+
+
+def rule_between(mask: np.ndarray | None, upper: Box, lower: Box) -> bool:
+    """A horizontal rule (or the edge of a panel) between two lines of one column.
+
+    Args:
+        mask: Pixels that differ from the board colour (rules are often fainter than the
+            ink: a thin grey line on a white board).
+    """
+    if mask is None:
+        return False
+    y0, y1 = int(np.ceil(upper[3])), int(lower[1])
+    x0, x1 = int(min(upper[0], lower[0])), int(np.ceil(max(upper[2], lower[2])))
+    if y1 <= y0 or x1 <= x0:
+        return False
+    cover = mask[y0:y1, x0:x1].mean(axis=1)
+    return bool(cover.size and cover.max() >= _RULE_COVER)
+
+
+def same_column(a: Box, b: Box, h: float) -> bool:
+    """Lines aligned on their left edge, their right edge or their centre."""
+    return (abs(a[0] - b[0]) <= _ALIGN * h or abs(a[2] - b[2]) <= _ALIGN * h
+            or abs(a[0] + a[2] - b[0] - b[2]) <= 2 * _ALIGN * h)
+
+
+def beside(d: Draft, tall: list[Tall], same_row: list[Draft], h: float) -> int | None:
+    """The tall symbol beside a line (overlapping its height, a short gap away, no other
+    text between them), nearest first."""
+    assert d.text_box is not None
+    tx0, ty0, tx1, ty1 = d.text_box
+    best: tuple[float, int] | None = None
+    for k, t in enumerate(tall):
+        sx0, sy0, sx1, sy1 = t.box
+        if min(ty1, sy1) - max(ty0, sy0) < 0.3 * (ty1 - ty0):
+            continue
+        right = sx0 >= tx1 - 0.2 * h
+        gap = sx0 - tx1 if right else tx0 - sx1
+        lo, hi = (tx1, sx0) if right else (sx1, tx0)
+        if not -0.2 * h <= gap <= _BESIDE * h:
+            continue
+        if any(lo < (o.text_box[0] + o.text_box[2]) / 2 < hi for o in same_row if o.text_box is not None):
+            continue
+        if best is None or gap < best[0]:
+            best = (gap, k)
+    return None if best is None else best[1]
+
+
+def slot_free(mask: np.ndarray | None, symbol_box: Box, line: Box) -> bool:
+    """Whether a line has no ink of its own where a shared symbol sits beside its group
+    (ink there is a symbol of its own that was not recognised: sharing would guess)."""
+    if mask is None:
+        return True
+    x0, x1 = int(symbol_box[0]), int(np.ceil(symbol_box[2]))
+    y0, y1 = int(line[1]), int(np.ceil(line[3]))
+    if min(y1, symbol_box[3]) - max(y0, symbol_box[1]) > 0:
+        return True  # the symbol itself reaches this line
+    window = mask[y0:y1, x0:x1]
+    return window.size == 0 or float(window.mean()) < 0.06
+
+
+def same_symbol(a: Draft, b: Draft) -> bool:
+    """Two lines show one symbol: the same box, or two halves of one cut by row bands."""
+    if a.symbol_box is None or b.symbol_box is None or a.symbol is None or b.symbol is None:
+        return False
+    ax0, ay0, ax1, ay1 = a.symbol_box
+    bx0, by0, bx1, by1 = b.symbol_box
+    return min(ax1, bx1) - max(ax0, bx0) > 0 and min(ay1, by1) - max(ay0, by0) > -2.0
+
+
+def share_symbols(drafts: list[Draft], tall: list[Tall], mask: np.ndarray | None, differs: np.ndarray, h: float, pitch: float) -> None:
+    """Give lines without a symbol of their own the tall symbol beside them, their group's
+    symbol, or their column's, and link each line to the line above it that shows the same
+    symbol (so the parser can join a wrapped name).
+
+    A *group* is a run of lines of one column with no rule, colour band or wide gap between
+    them; a group with one symbol gives it to all its lines, one with several passes each
+    down to the lines below it.
+    """
+    order = sorted(range(len(drafts)), key=lambda i: (drafts[i].row, (drafts[i].text_box or drafts[i].symbol_box or (0, 0, 0, 0))[0]))
+    texts = [i for i in order if drafts[i].text_box is not None]
+    for i in texts:
+        d = drafts[i]
+        if d.symbol is None:
+            k = beside(d, tall, [o for o in drafts if o is not d and o.row == d.row], h)
+            if k is not None:
+                d.symbol, d.symbol_box, d.own, d.tall = tall[k].match, tall[k].box, False, k
+    prev: dict[int, int] = {}
+    for i in texts:
+        d = drafts[i]
+        above = [j for j in texts if drafts[j].row < d.row and same_column(drafts[j].text_box, d.text_box, h)]
+        if not above:
+            continue
+        j = max(above, key=lambda j: drafts[j].row)
+        p = drafts[j]
+        gap_lines = (d.text_box[1] - p.text_box[3]) / max(pitch, 1.0)
+        band = float(np.linalg.norm(p.board - d.board)) > OTHER_BAND
+        if gap_lines < 1.5 and not band and not rule_between(differs, p.text_box, d.text_box):
+            prev[i] = j
+    group_of = {i: i for i in texts}
+    for i in texts:
+        if i in prev:
+            group_of[i] = group_of[prev[i]]
+    groups: dict[int, list[int]] = {}
+    for i in texts:
+        groups.setdefault(group_of[i], []).append(i)
+    for members in groups.values():
+        symbols: list[Draft] = []
+        for i in members:
+            if drafts[i].symbol is not None and not any(same_symbol(drafts[i], o) for o in symbols):
+                symbols.append(drafts[i])
+        if not symbols and len(members) > 1:
+            # A symbol set beside the middle of its list may reach none of the lines alone.
+            span = Draft(row=drafts[members[0]].row, board=drafts[members[0]].board, symbol=None, symbol_box=None,
+                          text_box=(min(drafts[i].text_box[0] for i in members), min(drafts[i].text_box[1] for i in members),
+                                    max(drafts[i].text_box[2] for i in members), max(drafts[i].text_box[3] for i in members)))
+            others = [o for o in drafts if o.text_box is not None and all(o is not drafts[i] for i in members)
+                      and min(o.text_box[3], span.text_box[3]) - max(o.text_box[1], span.text_box[1]) > 0]
+            k = beside(span, tall, others, h)
+            if k is not None:
+                for i in members:
+                    d = drafts[i]
+                    d.symbol, d.symbol_box, d.own, d.tall = tall[k].match, tall[k].box, False, k
+                continue
+        if len(symbols) == 1:
+            src = symbols[0]
+            for i in members:
+                d = drafts[i]
+                if d.symbol is None and slot_free(mask, src.symbol_box, d.text_box):
+                    d.symbol, d.symbol_box, d.own, d.tall = src.symbol, src.symbol_box, False, src.tall
+            continue
+        for i in members:
+            d = drafts[i]
+            if d.symbol is None and i in prev and drafts[prev[i]].symbol is not None:
+                p = drafts[prev[i]]
+                if slot_free(mask, p.symbol_box, d.text_box):
+                    d.symbol, d.symbol_box, d.own, d.tall = p.symbol, p.symbol_box, False, p.tall
+    lone = [o for o in drafts if o.symbol is not None and o.text_box is None and o.symbol_box is not None]
+    lone += [Draft(row=-1, text_box=None, symbol=t.match, symbol_box=t.box, board=np.zeros(3)) for t in tall]
+    for i in texts:
+        d = drafts[i]
+        if d.symbol is not None:
+            continue
+        tx0, ty0, tx1, _ = d.text_box
+
+        def between(o: Draft) -> bool:
+            """Another line, or a rule, lies between a symbol and the line under it."""
+            sy1 = o.symbol_box[3]
+            lines = any(m.text_box is not None and m is not d and sy1 <= m.text_box[1] and m.text_box[3] <= ty0
+                        and min(m.text_box[2], tx1) - max(m.text_box[0], tx0) > 0 and m.symbol_box != o.symbol_box
+                        for m in drafts)
+            if lines:
+                return True
+            under = [m.text_box for m in drafts if m.text_box is not None and m.text_box[1] >= sy1
+                     and min(m.text_box[2], tx1) - max(m.text_box[0], tx0) > 0]
+            first = min(under, key=lambda b: b[1], default=d.text_box)
+            return rule_between(differs, o.symbol_box, first)
+
+        candidates = [(ty0 - o.symbol_box[3], o) for o in lone
+                      if o.symbol_box[3] <= ty0 + 0.3 * h and tx0 - h <= (o.symbol_box[0] + o.symbol_box[2]) / 2 <= tx1 + h
+                      and ty0 - o.symbol_box[3] <= 3 * pitch and not between(o)]
+        if not candidates:
+            continue
+        _, o = min(candidates, key=lambda c: c[0])
+        # The column's symbol must sit between this line and the line above it, if any.
+        j = prev.get(i)
+        if j is None or o.symbol_box[1] >= drafts[j].text_box[3]:
+            d.symbol, d.symbol_box, d.own = o.symbol, o.symbol_box, False
+            for m in groups[group_of[i]]:
+                if drafts[m].symbol is None and drafts[m].text_box[1] > ty0:
+                    drafts[m].symbol, drafts[m].symbol_box, drafts[m].own = o.symbol, o.symbol_box, False
+    column_pitch = name_step([line_pitch(drafts[j], drafts[i], 1.0) for i, j in prev.items()], pitch)
+    for i, j in prev.items():
+        if same_symbol(drafts[i], drafts[j]):
+            drafts[i].follows, drafts[i].pitch = j, line_pitch(drafts[j], drafts[i], column_pitch)
+
+
+def distinct(drafts: list[Draft]) -> list[Draft]:
+    """Drop a text that another entry's text already covers (two detector boxes for one
+    line can make two rows of it)."""
+    def area(b: Box) -> float:
+        return max(1.0, (b[2] - b[0]) * (b[3] - b[1]))
+
+    out: list[Draft] = []
+    for d in drafts:
+        if d.text_box is not None:
+            twin = next((o for o in out if o.text_box is not None
+                         and overlap(o.text_box, d.text_box) >= 0.6 * min(area(o.text_box), area(d.text_box))), None)
+            if twin is not None:
+                # Keep the fuller view of the line (a row band may have cut the other).
+                if area(d.text_box) > area(twin.text_box):
+                    twin.text_box, twin.row, twin.board = d.text_box, d.row, d.board
+                if twin.symbol is None and d.symbol is not None:
+                    twin.symbol, twin.symbol_box = d.symbol, d.symbol_box
+                continue
+        out.append(d)
+    return out
+
+
+def line_pitch(upper: Draft, lower: Draft, pitch: float) -> float:
+    assert upper.text_box is not None and lower.text_box is not None
+    cu = (upper.text_box[1] + upper.text_box[3]) / 2
+    cl = (lower.text_box[1] + lower.text_box[3]) / 2
+    return float((cl - cu) / max(pitch, 1.0))
+
+
+def name_step(steps: Sequence[float], row_pitch: float) -> float:
+    """The usual step between two names of one column, pixels.
+
+    From the steps between linked lines (one column, no rule or band between): when they
+    fall in two clusters (the lower at most 1/1.3 of the upper, which holds at least two
+    steps), the upper one's median (the lower are the lines of wrapped names); else their
+    median; the board's row pitch when no lines are linked. (Lines of one name with a rule
+    above and below are not told from a list of two names by their spacing alone.)
+    """
+    if not steps:
+        return row_pitch
+    s = np.sort(np.asarray(steps, np.float64))
+    if len(s) >= 3:
+        ratios = s[1:] / np.maximum(s[:-1], 1e-6)
+        k = int(np.argmax(ratios))
+        if ratios[k] > 1.3 and len(s) - (k + 1) >= 2:
+            return float(np.median(s[k + 1 :]))
+    return float(np.median(s))
