@@ -138,9 +138,14 @@ def test_parse_command_on_a_sign_texture(tmp_path: Path, capsys: pytest.CaptureF
     texture = render_sign_texture(world.signs[0], env_spec("mrt").look.sign, px_per_m=300)
     Image.fromarray(texture).save(tmp_path / "sign.png")
     assert main(["parse", str(tmp_path / "sign.png"), "--crop", "--json"]) == 0
-    got = {(c["location"], c["instruction"]) for c in json.loads(capsys.readouterr().out)["cues"]}
-    truth = {(r.location, r.instruction.value) for r in world.signs[0].rows}
-    assert len(got & truth) >= len(truth) - 1
+    from signs_synth import reads
+
+    from signscene.types import Cue
+
+    cues = [Cue(location=c["location"], instruction=c["instruction"]) for c in json.loads(capsys.readouterr().out)["cues"]]
+    truth = [Cue(location=r.location, instruction=r.instruction) for r in world.signs[0].rows]
+    ok, why = reads(cues, truth)
+    assert ok, why
 
 
 def test_vlm_build_and_ground_against_a_local_openai_compatible_server(

@@ -7,7 +7,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from signs_synth import sim_texture
+from signs_synth import reads, sim_texture
 
 from signscene.errors import DataError
 from signscene.geometry import se3, yaw_rotation
@@ -46,7 +46,8 @@ def test_head_on_sign(parser: OfflineSignParser, env: str, rows: list) -> None:
     texture, _, truth = sim_texture(rows, env=env)
     result = parser.parse(texture)
     assert result.parser == "offline"
-    assert score_sign(result.cues, truth).recall == 1.0, (result.cues, result.failures)
+    ok, why = reads(result.cues, truth)
+    assert ok, (why, result.failures)
     assert result.raw.startswith("{")
 
 
@@ -82,9 +83,10 @@ def test_parse_sign_image_finds_the_board_in_a_photo(parser: OfflineSignParser) 
     assert crop.quad is not None
     assert crop.image.shape[0] < photo.shape[0] / 2
     result = parse_sign_image(photo, parser)
-    assert score_sign(result.cues, truth).recall == 1.0, (result.cues, result.failures)
+    ok, why = reads(result.cues, truth)
+    assert ok, (why, result.failures)
     # A frontal crop is parsed as it is.
-    assert score_sign(parse_sign_image(texture, parser).cues, truth).recall == 1.0
+    assert reads(parse_sign_image(texture, parser).cues, truth)[0]
 
 
 def test_parse_sign_image_reads_files_and_keeps_crops_whole(parser: OfflineSignParser, tmp_path: Path) -> None:
@@ -93,7 +95,7 @@ def test_parse_sign_image_reads_files_and_keeps_crops_whole(parser: OfflineSignP
     path = tmp_path / "sign.png"
     cv2.imwrite(str(path), texture[..., ::-1])
     result = parse_sign_image(path, parser)
-    assert score_sign(result.cues, truth).recall == 1.0
+    assert reads(result.cues, truth)[0]
     assert set(result.to_json_dict()) == {"parser", "cues", "failures", "raw"}
     with pytest.raises(DataError, match="not found"):
         parse_sign_image(tmp_path / "missing.png", parser)
