@@ -26,9 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from signscene.instructions import Instruction, InstructionKind, meaning
+from signscene.instructions import Instruction
 from signscene.sim.artwork import draw_sim_symbol
 from signscene.sim.board_families import family_font, get_family
+from signscene.sim.boards import points_right
 from signscene.sim.envs import Rgb, SignStyle, SymbolLayout
 from signscene.sim.world import SignBoard, SignRow
 from signscene.symbols import font_path
@@ -120,15 +121,6 @@ def board_layout(sign: SignBoard) -> BoardLayout:
                        direction_rows=len(body), width_m=sign.width_m, height_m=sign.height_m)
 
 
-def _points_right(instr: Instruction) -> bool:
-    m = meaning(instr)
-    if m.kind is InstructionKind.ARROW and m.bearing_rad is not None:
-        return -2.9 < m.bearing_rad < -0.3
-    if m.kind is InstructionKind.COMPOUND and m.first_leg_rad is not None:
-        return m.first_leg_rad < -0.3 or (m.second_leg_rad or 0.0) < -0.3
-    return False
-
-
 def _contrast(rgb: Rgb) -> Rgb:
     luminance = 0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2]
     return (20, 20, 24) if luminance > 150 else (250, 250, 250)
@@ -200,7 +192,7 @@ def render_sign_texture(sign: SignBoard, style: SignStyle, *, px_per_m: float = 
     symbol_px = max(8, round(_SYMBOL * r))
     for k, row in enumerate(body):
         on_right = style.symbol_layout is SymbolLayout.RIGHT or (
-            style.symbol_layout is SymbolLayout.BY_DIRECTION and _points_right(row.instruction))
+            style.symbol_layout is SymbolLayout.BY_DIRECTION and points_right(row.instruction))
         centre_y = y + r / 2
         sym_x = w_px - margin - symbol_px if on_right else margin
         _paste_symbol(image, row.instruction, sym_x, centre_y - symbol_px / 2, symbol_px, style)
