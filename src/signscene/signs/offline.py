@@ -75,8 +75,8 @@ class OfflineSignParser:
         min_text_score: float = 0.5,
         max_side_px: int = 640,
     ) -> None:
-        if not -1.0 <= min_symbol_score <= 1.0 or not 0.0 <= min_text_score <= 1.0:
-            raise ConfigError("min_symbol_score must be in [-1, 1] and min_text_score in [0, 1]")
+        if not 0.0 <= min_symbol_score <= 1.0 or not 0.0 <= min_text_score <= 1.0:
+            raise ConfigError(f"min_symbol_score and min_text_score must be in [0, 1], got {min_symbol_score} and {min_text_score}")
         if max_side_px < 64:
             raise ConfigError(f"max_side_px must be at least 64, got {max_side_px}")
         self.ocr = ocr if ocr is not None else RapidOcrEngine(det_max_side=max_side_px)
