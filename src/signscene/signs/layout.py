@@ -32,7 +32,10 @@ import cv2
 import numpy as np
 
 from signscene.signs.classify import MULTI_PART_SYMBOLS, SymbolClassifier, SymbolMatch
-from signscene.signs.rows import OTHER_BAND, Box, Row, analyse_row, line_boxes, rows_of, union
+from signscene.signs.rows import (
+    BAND_HALF, MIN_CONTRAST, OTHER_BAND, ROW_HEIGHT_CAP, Blob, Box, Segment, best_symbol, find_blobs, is_speck, is_text,
+    line_boxes, pair_segments, row_mask, rows_of, split_segments, union,
+)
 from signscene.signs.sharing import Draft, Tall, distinct, overlap, share_symbols
 
 __all__ = ["LayoutEntry", "SignLayout", "analyse_layout"]
@@ -143,7 +146,99 @@ def _tall_symbols(mask: np.ndarray, lines: Sequence[Box], h: float, classifier: 
     return out
 
 
-def _typicalline_pitch(rows: Sequence[Row]) -> float:
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Row:
+    """One analysed row band.
+
+    Attributes:
+        y0: Top of the band, image rows.
+        y1: Bottom of the band (exclusive).
+        height: The row's text height used for its size rules, pixels.
+        segments: Its segments after pairing, left to right; blob coordinates are
+            relative to the band (``y0``), x to the image.
+        board: Board colour of the band, Lab (OpenCV 8-bit).
+        ink: Ink colour of the band, Lab.
+    """
+
+    y0: int
+    y1: int
+    height: float
+    segments: tuple[Segment, ...]
+    board: np.ndarray
+    ink: np.ndarray
+
+
+def analyse_row(
+    lab: np.ndarray,
+    boxes: Sequence[Box],
+    typical_h: float,
+    classifier: SymbolClassifier,
+    min_score: float,
+    *,
+    exclude: Sequence[Box] = (),
+) -> Row | None:
+    """Binarise one row band, find its blobs, segments and end symbols.
+
+    Args:
+        lab: (H, W, 3) the whole image, Lab float32.
+        boxes: The row's text boxes.
+        typical_h: The sign's median text height.
+        classifier: The symbol classifier.
+        min_score: Lowest probability accepted as a symbol.
+        exclude: Boxes already taken by symbols taller than a row; blobs inside them are
+            not the row's.
+
+    Returns:
+        The row, or None when board and ink do not contrast.
+    """
+    height = lab.shape[0]
+    # A line without ascenders or descenders ("EXIT 7") has a low box; its symbol is
+    # as tall as anyone's, so the band is never lower than the sign's typical line.
+    h = float(np.median([b[3] - b[1] for b in boxes]))
+    h = min(max(h, typical_h), ROW_HEIGHT_CAP * typical_h)
+    cy = float(np.median([(b[1] + b[3]) / 2 for b in boxes]))
+    y0 = max(0, int(round(cy - BAND_HALF * h)))
+    y1 = min(height, int(round(cy + BAND_HALF * h)) + 1)
+    if y1 - y0 < 4:
+        return None
+    core_y = slice(max(0, int(cy - 0.25 * h) - y0), max(1, int(cy + 0.25 * h) - y0 + 1))
+    core_x = slice(max(0, int(min(b[0] for b in boxes))), int(max(b[2] for b in boxes)) + 1)
+    mask, board, contrast = row_mask(lab[y0:y1], (core_y, core_x))
+    if contrast < MIN_CONTRAST:
+        return None
+    ink = board + _ink_axis(lab[y0:y1][core_y, core_x], board)
+    blobs, labels = find_blobs(mask, h)
+    blobs = [b for b in blobs if not any(_inside(b, y0, e) for e in exclude)]
+    segments = []
+    for seg in split_segments(blobs, h):
+        match, group, specks = best_symbol(seg, labels, h, classifier, min_score)
+        chosen = {b.label for b in (*group, *specks)}
+        text = [b for b in seg if b.label not in chosen]
+        if not is_text(text, h) or all(is_speck(b, h) for b in text):
+            if match is None:
+                continue  # specks: noise, or what is left of a frame
+            text = []
+        segments.append(Segment(text=text, symbol=match, symbol_blobs=group))
+    return Row(y0=y0, y1=y1, height=h, segments=tuple(pair_segments(segments)), board=board, ink=ink)
+
+
+def _ink_axis(inner: np.ndarray, board: np.ndarray) -> np.ndarray:
+    if inner.size == 0:
+        return np.zeros(3, np.float32)
+    distance = np.linalg.norm(inner - board, axis=2)
+    far = float(np.quantile(distance, 0.995))
+    return np.median(inner[distance >= 0.6 * far], axis=0) - board
+
+
+def _inside(blob: Blob, y0: int, box: Box) -> bool:
+    """Whether most of a band blob lies inside an image box."""
+    bx0, by0, bx1, by1 = blob.x0, blob.y0 + y0, blob.x1, blob.y1 + y0
+    iw = max(0.0, min(bx1, box[2]) - max(bx0, box[0]))
+    ih = max(0.0, min(by1, box[3]) - max(by0, box[1]))
+    return iw * ih >= 0.6 * max(1, (bx1 - bx0) * (by1 - by0))
+
+
+def _typical_pitch(rows: Sequence[Row]) -> float:
     """The usual distance between the lines of two names: the upper quartile of the steps
     between row centres (lines of one wrapped name sit closer)."""
     centres = sorted((r.y0 + r.y1) / 2 for r in rows)
@@ -203,7 +298,7 @@ def analyse_layout(
                 symbol_box = (float(sx0), float(row.y0 + sy0), float(sx1), float(row.y0 + sy1))
             drafts.append(Draft(row=k, text_box=text_box, symbol=seg.symbol, symbol_box=symbol_box, board=row.board))
     drafts = distinct(drafts)
-    share_symbols(drafts, tall, mask, differs, typical_h, _typicalline_pitch(rows) or 1.5 * typical_h)
+    share_symbols(drafts, tall, mask, differs, typical_h, _typical_pitch(rows) or 1.5 * typical_h)
     _mark_headers(drafts, rows)
     entries = tuple(
         LayoutEntry(row=d.row, text_box=d.text_box, symbol=d.symbol, symbol_box=d.symbol_box, header=d.header,
