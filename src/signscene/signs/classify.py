@@ -252,8 +252,7 @@ class SymbolClassifier:
             The match; None for an empty mask, a shape that is no symbol, or when ``among``
             leaves nothing to consider.
         """
-        if shape_input(mask) is None:
-            return None
+        # An empty mask's row is all "none", which match() answers with None.
         return self.match(self.probabilities([mask])[0], among=among)
 
     def classify_image(self, rgb: np.ndarray) -> SymbolMatch | None:

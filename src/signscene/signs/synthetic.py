@@ -27,7 +27,7 @@ from signscene.geometry import se3
 from signscene.signs.rectify import frame_px_per_output_px, project_board
 from signscene.types import Intrinsics
 
-__all__ = ["camera_viewing", "degrade", "paint_board"]
+__all__ = ["camera_viewing", "degrade", "paint_board", "warp_texture"]
 
 
 def camera_viewing(
@@ -60,6 +60,31 @@ def camera_viewing(
     return np.asarray(world_from_sign, dtype=np.float64) @ sign_from_camera
 
 
+def warp_texture(texture: np.ndarray, frame_from_texture: np.ndarray, density: float, size: tuple[int, int]) -> np.ndarray:
+    """Warp a texture into a frame through a homography, without aliasing.
+
+    Args:
+        texture: (th, tw, C) image.
+        frame_from_texture: 3x3 homography, texture pixels to frame pixels.
+        density: Texture pixels per frame pixel (at its least over the board); above 2 the
+            texture is first shrunk to about 2x the frame's sampling, so the warp averages.
+        size: (width, height) of the frame.
+
+    Returns:
+        (height, width, C) the warped texture (edges replicated outside the board).
+    """
+    th, tw = texture.shape[:2]
+    if density > 2.0:
+        factor = 2.0 / density
+        small = (max(2, round(tw * factor)), max(2, round(th * factor)))
+        texture = cv2.resize(texture, small, interpolation=cv2.INTER_AREA)
+        fx, fy = small[0] / tw, small[1] / th
+        # Pixel centres are at integers: x' = (x + 0.5) * f - 0.5.
+        small_from_texture = np.array([[fx, 0.0, 0.5 * fx - 0.5], [0.0, fy, 0.5 * fy - 0.5], [0.0, 0.0, 1.0]])
+        frame_from_texture = frame_from_texture @ np.linalg.inv(small_from_texture)
+    return cv2.warpPerspective(texture, frame_from_texture, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+
 def paint_board(
     frame_rgb: np.ndarray,
     texture: np.ndarray,
@@ -88,18 +113,8 @@ def paint_board(
     corners = np.array([[-0.5, -0.5], [tw - 0.5, -0.5], [tw - 0.5, th - 0.5], [-0.5, th - 0.5]], np.float32)
     frame_from_texture = cv2.getPerspectiveTransform(corners, uv.astype(np.float32)).astype(np.float64)
     density = frame_px_per_output_px(np.linalg.inv(frame_from_texture), corners.astype(np.float64))
-    # density = texture pixels per frame pixel at its least; shrink the texture to about
-    # 2x the frame's sampling so the warp averages instead of aliasing.
-    if density > 2.0:
-        factor = 2.0 / density
-        size = (max(2, round(tw * factor)), max(2, round(th * factor)))
-        texture = cv2.resize(texture, size, interpolation=cv2.INTER_AREA)
-        fx, fy = size[0] / tw, size[1] / th
-        # Pixel centres are at integers: x' = (x + 0.5) * f - 0.5.
-        small_from_texture = np.array([[fx, 0.0, 0.5 * fx - 0.5], [0.0, fy, 0.5 * fy - 0.5], [0.0, 0.0, 1.0]])
-        frame_from_texture = frame_from_texture @ np.linalg.inv(small_from_texture)
     h, w = frame_rgb.shape[:2]
-    warped = cv2.warpPerspective(texture, frame_from_texture, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    warped = warp_texture(texture, frame_from_texture, density, (w, h))
     big = 4
     coverage = np.zeros((h * big, w * big), np.uint8)
     polygon = np.round((uv + 0.5) * big - 0.5).astype(np.int32)

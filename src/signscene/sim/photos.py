@@ -33,6 +33,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from signscene.errors import ConfigError, DataError
+from signscene.signs.synthetic import warp_texture
 from signscene.sim.boards import PaintedBoard
 
 __all__ = ["SignPhoto", "random_photo"]
@@ -204,15 +205,7 @@ def _warp_in(frame: np.ndarray, texture: np.ndarray, photo_from_board: np.ndarra
                   tw / max(1e-6, np.linalg.norm(quad[2] - quad[3])),
                   th / max(1e-6, np.linalg.norm(quad[3] - quad[0])),
                   th / max(1e-6, np.linalg.norm(quad[2] - quad[1])))
-    homography = photo_from_board
-    if density > 2.0:
-        factor = 2.0 / density
-        small = (max(2, round(tw * factor)), max(2, round(th * factor)))
-        texture = cv2.resize(texture, small, interpolation=cv2.INTER_AREA)
-        fx, fy = small[0] / tw, small[1] / th
-        small_from_board = np.array([[fx, 0.0, 0.5 * fx - 0.5], [0.0, fy, 0.5 * fy - 0.5], [0.0, 0.0, 1.0]])
-        homography = photo_from_board @ np.linalg.inv(small_from_board)
-    warped = cv2.warpPerspective(texture, homography, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    warped = warp_texture(texture, photo_from_board, density, (w, h))
     coverage = np.zeros((h * _SUPERSAMPLE, w * _SUPERSAMPLE), np.uint8)
     polygon = np.round((quad + 0.5) * _SUPERSAMPLE - 0.5).astype(np.int32)
     cv2.fillPoly(coverage, [polygon], 255)
