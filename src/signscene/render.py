@@ -78,7 +78,8 @@ class Candidate:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class StructureBox:
-    """A structure as drawn: label ("escalator 1"), class, footprint and centre."""
+    """A structure as drawn: label ("escalator 1"), class, footprint, centre and level change
+    (+1 up, -1 down, 0 unknown or none)."""
 
     label: str
     cls: str
@@ -86,6 +87,7 @@ class StructureBox:
     center_sign: tuple[float, float]
     world: tuple[float, float, float]
     score: float
+    level_change: int = 0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -373,6 +375,7 @@ def render_sign_map(
             center_sign=(float(center[0]), float(center[1])),
             world=(float(st.center[0]), float(st.center[1]), float(st.center[2])),
             score=float(st.score),
+            level_change=int(st.level_change),
         )
         for st, corners, center in structures_local
     )

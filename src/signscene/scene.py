@@ -110,6 +110,8 @@ class SceneStructure:
         score: mean detection score.
         observations: detections fused into it.
         points: (N, 3) a voxel-downsampled sample of its fused points.
+        level_change: where it leads from the floor it was seen from: +1 up, -1 down, 0
+            unknown or none (majority over the detections that said).
     """
 
     id: int
@@ -120,6 +122,7 @@ class SceneStructure:
     score: float
     observations: int
     points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    level_change: int = 0
 
     @property
     def label(self) -> str:
@@ -202,6 +205,7 @@ class SignScene:
                     "size": [round(float(v), 4) for v in st.size],
                     "yaw": round(float(st.yaw), 5),
                     "score": round(float(st.score), 4),
+                    "level_change": st.level_change,
                 }
                 for st in self.structures
             ],
@@ -258,7 +262,8 @@ class SignScene:
             arrays[f"{key}_size"] = st.size
             arrays[f"{key}_points"] = st.points
             structures.append(
-                {"id": st.id, "class": st.cls.value, "yaw": st.yaw, "score": st.score, "observations": st.observations}
+                {"id": st.id, "class": st.cls.value, "yaw": st.yaw, "score": st.score, "observations": st.observations,
+                 "level_change": st.level_change}
             )
         doc = {
             "format": "signscene",
@@ -335,6 +340,8 @@ class SignScene:
                     yaw=float(st["yaw"]),
                     score=float(st["score"]),
                     observations=int(st["observations"]),
+                    # Files written before level changes were perceived have none: unknown.
+                    level_change=int(st.get("level_change", 0)),
                 )
                 for st in doc["structures"]
             )

@@ -203,6 +203,8 @@ class Detection:
         backend: name of the backend that made it (provenance).
         mask: (H, W) bool at the RGB resolution, or None.
         text: text read inside the box (OCR-based detectors), else empty.
+        level_change: for escalators and stairs, where they lead relative to the floor the
+            camera stands on: +1 up, -1 down, 0 unknown (or not a level change).
     """
 
     label: str
@@ -211,6 +213,7 @@ class Detection:
     backend: str
     mask: np.ndarray | None = None
     text: str = ""
+    level_change: int = 0
 
     def __post_init__(self) -> None:
         x0, y0, x1, y1 = self.box_xyxy
@@ -220,6 +223,8 @@ class Detection:
             raise DataError(f"score must be in [0, 1], got {self.score}", field="score")
         if self.mask is not None and (self.mask.ndim != 2 or self.mask.dtype != np.bool_):
             raise DataError(f"mask must be (H, W) bool, got {self.mask.shape} {self.mask.dtype}", field="mask")
+        if self.level_change not in (-1, 0, 1):
+            raise DataError(f"level_change must be -1, 0 or 1, got {self.level_change!r}", field="level_change")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -246,6 +246,8 @@ class SceneBuilder:
             self._structures.append(best)
         best.voxels.add(world)
         best.scores.append(float(det.score))
+        if det.level_change:
+            best.levels[det.level_change] += 1
         best.tree = None
 
     # --- paths ----------------------------------------------------------------------------
@@ -303,6 +305,7 @@ class SceneBuilder:
                 SceneStructure(
                     id=t.id, cls=t.cls, center=center, size=size, yaw=yaw,
                     score=float(np.mean(t.scores)), observations=len(t.scores), points=pts,
+                    level_change=t.level_change(),
                 )
             )
         keep = self._paths.supported(cfg.path_min_hits)

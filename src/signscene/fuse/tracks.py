@@ -68,7 +68,13 @@ class _StructureTrack:
     cls: StructureClass
     voxels: _VoxelCounter
     scores: list[float]
+    levels: Counter[int] = field(default_factory=Counter)
     tree: cKDTree | None = None
+
+    def level_change(self) -> int:
+        """Majority of the observations' level changes (+1 up, -1 down); 0 when unknown or tied."""
+        up, down = self.levels[1], self.levels[-1]
+        return 0 if up == down else (1 if up > down else -1)
 
     def points(self) -> np.ndarray:
         return self.voxels.centers()
@@ -129,9 +135,10 @@ def _merge_structure_fragments(structures: list[_StructureTrack], *, voxel_m: fl
                 continue
             m.voxels.merge(t.voxels)
             m.scores = m.scores + t.scores
+            m.levels = m.levels + t.levels
             break
         else:
             copy = _VoxelCounter(t.voxels.voxel_m)
             copy.merge(t.voxels)
-            merged.append(_StructureTrack(id=t.id, cls=t.cls, voxels=copy, scores=list(t.scores)))
+            merged.append(_StructureTrack(id=t.id, cls=t.cls, voxels=copy, scores=list(t.scores), levels=Counter(t.levels)))
     return merged

@@ -69,10 +69,20 @@ class GeometricReasoner:
             return Decision(answer=None, reason=f"{location!r} is a locational cue (you are here)", failure="locational")
         if m.kind is InstructionKind.STRUCTURE:
             assert m.structure is not None
-            options = {s.label: float(np.hypot(*s.center_sign)) for s in topdown.structures if s.cls == m.structure.value}
-            if not options:
+            same = [s for s in topdown.structures if s.cls == m.structure.value]
+            if not same:
                 return Decision(answer=None, reason=f"no {m.structure.value} on the map", failure="no_structure")
-            return self._pick(options, unit="m", tie=0.25, limit=np.inf, what=f"nearest {m.structure.value}")
+            what = f"nearest {m.structure.value}"
+            if m.level_change:
+                # An up- or down- symbol: the structures perceived to lead that way, if any;
+                # else those not perceived to lead the other way; else all of them.
+                toward = [s for s in same if s.level_change == m.level_change]
+                unknown = [s for s in same if s.level_change != -m.level_change]
+                same = toward or unknown or same
+                if toward:
+                    what = f"nearest {'up' if m.level_change > 0 else 'down'} {m.structure.value}"
+            options = {s.label: float(np.hypot(*s.center_sign)) for s in same}
+            return self._pick(options, unit="m", tie=0.25, limit=np.inf, what=what)
         if not topdown.candidates:
             return Decision(answer=None, reason="the map has no frontier candidates", failure="no_candidates")
         if m.kind is InstructionKind.ARROW:
