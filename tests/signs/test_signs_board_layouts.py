@@ -78,3 +78,27 @@ def test_a_wrapped_name_is_one_cue() -> None:
     assert continues_name("Dental", "Suite Office", 0.6)
     assert not continues_name("PHARMACY", "RADIOLOGY", 1.0)
     assert not continues_name("", "RADIOLOGY", 0.5)
+
+
+@pytest.mark.parametrize("family", ["clinic_teal", "mall_gold", "metro_white"])
+def test_a_wrapped_name_between_rules_is_one_cue(parser: OfflineSignParser, family: str) -> None:
+    """Ruled rows hold one name each, so two lines under one symbol there are one name:
+    their step is told from the steps across the rules, and the symbol (as tall as a line,
+    set beside the middle of the two) is found on the whole board."""
+    groups = [(I.LEFT, ["PHARMACY"]), (I.FORWARD_RIGHT, ["NEW COURT SPORTS HALL LOUNGE EAST WING"]),
+              (I.RIGHT, ["TAXI STAND"]), (I.FORWARD, ["CAR PARK B1/B2"])]
+    board = paint_board((), groups, family=get_family(family), layout=L.LONG, row_px=48)
+    result = parser.parse(board.image)
+    got = {(c.location.upper(), c.instruction) for c in result.cues}
+    assert ("NEW COURT SPORTS HALL LOUNGE EAST WING", I.FORWARD_RIGHT) in got, got
+    assert len(result.cues) == 4, got
+
+
+def test_names_wrapped_under_a_column_arrow_are_joined(parser: OfflineSignParser) -> None:
+    """Several wrapped names in one column: the wrapped steps are told from the steps
+    between names (two clusters), and the feet of bold capitals are not a rule."""
+    groups = [(I.BACKWARDS_RIGHT, ["ATM, BUS BAY", "FOOD HALL @L10", "TERMINAL K FOUNTAIN COURT"]),
+              (I.FORWARD, ["TOILETS, FOOD HALL"]), (I.BACKWARDS_LEFT, ["VISITOR CENTRE 6G"])]
+    board = paint_board(("SOUTH PIER",), groups, family=get_family("metro_white"), layout=L.COLUMNS, row_px=48)
+    right, total, got, want = _read(parser, board)
+    assert right == total, (got, want)

@@ -42,10 +42,15 @@ __all__ = ["LayoutEntry", "SignLayout", "analyse_layout"]
 
 _TALL = 1.0
 """A symbol found on the whole board is at least this many text heights on its long side."""
+_SMALL, _SMALL_SCORE = 0.8, 0.9
+"""... or at least 0.8 of one, named with a probability of at least 0.9 (see below)."""
 _TALL_MAX = 9.0
 """... and at most this many (larger ink is a panel, a picture or the board's frame)."""
 _TALL_ASPECT = 0.3
 """Its short side is at least this share of its long side."""
+_SPAN, _STICK_OUT = 0.8, 0.3
+"""Ink inside a line's box, at least 0.8 times as tall and reaching 0.3 of its height
+beyond it, is a symbol beside two lines."""
 _PART = 0.25
 """Pieces of a multi-part symbol are at least this many text heights, and this close."""
 
@@ -117,7 +122,7 @@ def _tall_symbols(mask: np.ndarray, lines: Sequence[Box], h: float, classifier: 
         box = (float(x), float(y), float(x + w), float(y + hh))
         if max(w, hh) < _PART * h or max(w, hh) > _TALL_MAX * h or x == 0 or y == 0 or x + w == width or y + hh == height:
             continue
-        if sum(overlap(box, line) for line in lines) > 0.3 * w * hh:
+        if sum(overlap(box, line) for line in lines) > 0.3 * w * hh and not _spans_lines(box, lines):
             continue  # text, or a symbol the row analysis sees beside its text
         pieces.append((k, box))
     groups: list[list[tuple[int, Box]]] = []
@@ -135,15 +140,42 @@ def _tall_symbols(mask: np.ndarray, lines: Sequence[Box], h: float, classifier: 
         x1 = max(p[1][2] for p in group)
         y1 = max(p[1][3] for p in group)
         long_side, short_side = max(x1 - x0, y1 - y0), min(x1 - x0, y1 - y0)
-        if long_side < _TALL * h or long_side > _TALL_MAX * h or short_side < _TALL_ASPECT * long_side:
+        if long_side < _SMALL * h or long_side > _TALL_MAX * h or short_side < _TALL_ASPECT * long_side:
+            continue
+        # A symbol no taller than a line counts here only when it is set beside the middle
+        # of a two-line name (the rows see the others): it stands clear of every line, its
+        # centre is not level with one, and it must be named with more confidence.
+        small = long_side < _TALL * h
+        if small and (any(overlap((x0, y0, x1, y1), line) > 0 for line in lines)
+                      or any(_level_with((y0 + y1) / 2, line) for line in lines)):
             continue
         window = labels[int(y0) : int(y1), int(x0) : int(x1)]
         shape = np.isin(window, [p[0] for p in group])
         among = MULTI_PART_SYMBOLS if len(group) > 1 else None
         match = classifier.classify(shape, among=among)
-        if match is not None and match.score >= min_score:
+        if match is not None and match.score >= (max(min_score, _SMALL_SCORE) if small else min_score):
             out.append(Tall(box=(x0, y0, x1, y1), match=match))
     return out
+
+
+def _level_with(y: float, line: Box) -> bool:
+    """Whether height ``y`` falls in the middle half of a line."""
+    quarter = 0.25 * (line[3] - line[1])
+    return line[1] + quarter <= y <= line[3] - quarter
+
+
+def _spans_lines(box: Box, lines: Sequence[Box]) -> bool:
+    """Ink inside a line's box that reaches well above or below it: a symbol set beside
+    the middle of a name of two lines, which the detector took into the box of one of them
+    (a letter never leaves its line)."""
+    for line in lines:
+        if overlap(box, line) <= 0:
+            continue
+        lh = line[3] - line[1]
+        sticks_out = max(line[1] - box[1], box[3] - line[3]) >= _STICK_OUT * lh
+        if box[3] - box[1] < _SPAN * lh or not sticks_out:
+            return False
+    return True
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

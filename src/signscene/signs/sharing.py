@@ -25,6 +25,10 @@ _ALIGN = 0.8
 """Lines of one column start (or end) within this many text heights of each other."""
 _RULE_COVER = 0.5
 """A horizontal rule covers at least this share of the lines it separates."""
+_CLUSTERS = 1.2
+"""Two clusters of line steps: wrapped lines and names (measured steps jitter by 5 %)."""
+_TOUCH = 1.1
+"""Lines whose step is at most this many text heights touch: set as one paragraph."""
 
 
 @dataclass(slots=True)
@@ -55,6 +59,9 @@ def overlap(a: Box, b: Box) -> float:
 def rule_between(mask: np.ndarray | None, upper: Box, lower: Box) -> bool:
     """A horizontal rule (or the edge of a panel) between two lines of one column.
 
+    A rule is one unbroken run of pixels across at least half the lines' width: the feet
+    of bold capitals can ink half of a row too, but with gaps between the letters.
+
     Args:
         mask: Pixels that differ from the board colour (rules are often fainter than the
             ink: a thin grey line on a white board).
@@ -65,8 +72,22 @@ def rule_between(mask: np.ndarray | None, upper: Box, lower: Box) -> bool:
     x0, x1 = int(min(upper[0], lower[0])), int(np.ceil(max(upper[2], lower[2])))
     if y1 <= y0 or x1 <= x0:
         return False
-    cover = mask[y0:y1, x0:x1].mean(axis=1)
-    return bool(cover.size and cover.max() >= _RULE_COVER)
+    window = mask[y0:y1, x0:x1]
+    if window.size == 0:
+        return False
+    return longest_run(window) >= _RULE_COVER * window.shape[1]
+
+
+def longest_run(rows: np.ndarray) -> int:
+    """The longest run of True along any row of a 2D bool array."""
+    padded = np.zeros((rows.shape[0], rows.shape[1] + 2), np.int8)
+    padded[:, 1:-1] = rows
+    edges = np.diff(padded, axis=1)
+    starts, ends = np.nonzero(edges == 1), np.nonzero(edges == -1)
+    if not len(starts[0]):
+        return 0
+    # Runs come in order along each row: the k-th start pairs with the k-th end.
+    return int((ends[1] - starts[1]).max())
 
 
 def same_column(a: Box, b: Box, h: float) -> bool:
@@ -137,6 +158,8 @@ def share_symbols(drafts: list[Draft], tall: list[Tall], mask: np.ndarray | None
             if k is not None:
                 d.symbol, d.symbol_box, d.own, d.tall = tall[k].match, tall[k].box, False, k
     prev: dict[int, int] = {}
+    ruled: list[float] = []
+    """Steps between lines of one column with a rule between them (two names for sure)."""
     for i in texts:
         d = drafts[i]
         above = [j for j in texts if drafts[j].row < d.row and same_column(drafts[j].text_box, d.text_box, h)]
@@ -146,8 +169,11 @@ def share_symbols(drafts: list[Draft], tall: list[Tall], mask: np.ndarray | None
         p = drafts[j]
         gap_lines = (d.text_box[1] - p.text_box[3]) / max(pitch, 1.0)
         band = float(np.linalg.norm(p.board - d.board)) > OTHER_BAND
-        if gap_lines < 1.5 and not band and not rule_between(differs, p.text_box, d.text_box):
-            prev[i] = j
+        if gap_lines < 1.5 and not band:
+            if rule_between(differs, p.text_box, d.text_box):
+                ruled.append(line_pitch(p, d, 1.0))
+            else:
+                prev[i] = j
     group_of = {i: i for i in texts}
     for i in texts:
         if i in prev:
@@ -220,7 +246,7 @@ def share_symbols(drafts: list[Draft], tall: list[Tall], mask: np.ndarray | None
             for m in groups[group_of[i]]:
                 if drafts[m].symbol is None and drafts[m].text_box[1] > ty0:
                     drafts[m].symbol, drafts[m].symbol_box, drafts[m].own = o.symbol, o.symbol_box, False
-    column_pitch = name_step([line_pitch(drafts[j], drafts[i], 1.0) for i, j in prev.items()], pitch)
+    column_pitch = name_step([line_pitch(drafts[j], drafts[i], 1.0) for i, j in prev.items()], pitch, ruled=ruled, text_h=h)
     for i, j in prev.items():
         if same_symbol(drafts[i], drafts[j]):
             drafts[i].follows, drafts[i].pitch = j, line_pitch(drafts[j], drafts[i], column_pitch)
@@ -255,21 +281,37 @@ def line_pitch(upper: Draft, lower: Draft, pitch: float) -> float:
     return float((cl - cu) / max(pitch, 1.0))
 
 
-def name_step(steps: Sequence[float], row_pitch: float) -> float:
+def name_step(steps: Sequence[float], row_pitch: float, *, ruled: Sequence[float] = (), text_h: float = 0.0) -> float:
     """The usual step between two names of one column, pixels.
 
     From the steps between linked lines (one column, no rule or band between): when they
-    fall in two clusters (the lower at most 1/1.3 of the upper, which holds at least two
-    steps), the upper one's median (the lower are the lines of wrapped names); else their
-    median; the board's row pitch when no lines are linked. (Lines of one name with a rule
-    above and below are not told from a list of two names by their spacing alone.)
+    fall in two clusters (the upper's mean at least 1.2 times the lower's, a gap of 10 %
+    between them, and at least two steps in the upper or a gap of 30 %), the upper one's
+    median (the lower are the lines of wrapped names). Otherwise the
+    linked lines alone cannot tell a list of names from the lines of wrapped names (a board
+    of ruled rows has only the wrapped ones), and the steps across rules (``ruled``: lines
+    of two rows for sure) say what a step between names looks like: their median, when the
+    linked lines are set tighter than a line of text is tall (``text_h``: their boxes touch
+    or overlap, as lines of one paragraph do and lines of a list rarely do). The board's row
+    pitch when no lines are linked.
+
+    Example:
+        >>> name_step([30.0], 48.0, ruled=[48.0, 49.0, 47.0], text_h=34.0)  # one wrapped name
+        48.0
+        >>> name_step([48.0], 70.0, ruled=[70.0, 71.0], text_h=34.0)  # two names in a group
+        48.0
     """
     if not steps:
         return row_pitch
     s = np.sort(np.asarray(steps, np.float64))
-    if len(s) >= 3:
-        ratios = s[1:] / np.maximum(s[:-1], 1e-6)
-        k = int(np.argmax(ratios))
-        if ratios[k] > 1.3 and len(s) - (k + 1) >= 2:
-            return float(np.median(s[k + 1 :]))
-    return float(np.median(s))
+    if len(s) >= 2:
+        # The split into a lower and an upper cluster that best separates them (Otsu).
+        k = max(range(1, len(s)), key=lambda k: k * (len(s) - k) * (s[k:].mean() - s[:k].mean()) ** 2)
+        lo, hi = s[:k], s[k:]
+        apart = hi.mean() >= _CLUSTERS * lo.mean() and hi[0] >= 1.1 * lo[-1]
+        if apart and (len(hi) >= 2 or hi[0] >= 1.3 * lo[-1]):
+            return float(np.median(hi))
+    median = float(np.median(s))
+    if ruled and text_h > 0.0 and median <= _TOUCH * text_h:
+        return max(median, float(np.median(np.asarray(ruled, np.float64))))
+    return median

@@ -98,6 +98,7 @@ def clean_location(text: str, *, max_chars: int = MAX_LOCATION_CHARS) -> str | N
     return joined
 
 
+_OCR_AT = re.compile(r"[\u00a9\u00ae](?=[A-Za-z0-9])")
 _SYMBOL_TOKEN = re.compile(r"^(?:[<>^=~\-\u2190-\u21ff\u27f0-\u27ff\u2900-\u297f\u2b00-\u2bff\u203a\u2039\u00bb\u00ab]+|v)$")
 
 
@@ -106,14 +107,18 @@ def strip_symbol_tokens(text: str) -> str:
 
     A recogniser reads arrows as ``>``, ``<``, ``^``, ``->``, ``v``, ``»`` or an arrow
     character; such a token at the start or end of a line is never part of a place name.
+    It also reads the "@" of a level ("@L2") as "©" or "®", which a place name never has
+    before a letter or digit.
 
     Example:
         >>> strip_symbol_tokens("-> TOWER C ^")
         'TOWER C'
+        >>> strip_symbol_tokens("LIBRARY ©L2")
+        'LIBRARY @L2'
         >>> strip_symbol_tokens("EXIT 7")
         'EXIT 7'
     """
-    words = text.split()
+    words = _OCR_AT.sub("@", text).split()
     while words and _SYMBOL_TOKEN.match(words[0]):
         words.pop(0)
     while words and _SYMBOL_TOKEN.match(words[-1]):
