@@ -98,7 +98,7 @@ def test_default_pipeline_reads_no_truth(dataset: Path, tmp_path: Path) -> None:
     """Perception only by default: with every annotations/ folder replaced by a file, the answers are the same."""
     summary = run_benchmark(dataset, tmp_path / "with", BenchConfig())
     assert summary["oracle"] == [] and summary["label"] == "signscene"
-    assert summary["perception"] == {"signs": "ocr", "paths": "seeded", "structures": "none"}
+    assert summary["perception"] == {"signs": "ocr", "paths": "seeded", "structures": "geometric"}
     q = summary["queries"]
     assert set(q["by_kind"]) >= {"arrow", "compound", "structure"}
     assert sum(v["total"] for v in q["by_kind"].values()) == q["total"]
@@ -135,7 +135,7 @@ def test_default_pipeline_reads_no_truth(dataset: Path, tmp_path: Path) -> None:
     assert built
     for name in built:
         a, b = (SignScene.load(tmp_path / run / "scenes" / name).summary() for run in ("with", "without"))
-        assert a == b and a["oracle"] == [] and a["backends"]["structures"] == "none"
+        assert a == b and a["oracle"] == [] and a["backends"]["structures"] == "geometric"
 
 
 def test_oracle_stages_are_labelled(dataset: Path, tmp_path: Path) -> None:

@@ -184,11 +184,11 @@ def test_vlm_build_and_ground_against_a_local_openai_compatible_server(
         assert result["answer"] == "A" and len(server.requests) == parse_requests + 1
 
 
-def test_structures_default_is_none_and_auto_is_gone(scenario_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_structures_default_is_geometric_and_auto_is_gone(scenario_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     for command in ("build", "bench"):
         with pytest.raises(SystemExit):
             main([command, "--help"])
-        assert "no offline structure detector yet" in " ".join(capsys.readouterr().out.split())
+        assert "default: geometric: escalators and stairs" in " ".join(capsys.readouterr().out.split())
     assert main(["build", str(scenario_dir), "--out", str(tmp_path / "s.signscene"), "--structures", "auto"]) == 1
     assert "'auto' is gone" in capsys.readouterr().err
     assert main(["bench", str(tmp_path), "--out", str(tmp_path / "run"), "--structures", "auto"]) == 1

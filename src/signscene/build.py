@@ -36,9 +36,9 @@ class BuildConfig:
 
     Attributes:
         signs: sign detector name (``signscene backends`` lists them).
-        structures: structure detector name, or None (the default) for none: there is no
-            offline structure detector yet, and ``"annotations"`` (simulator truth) is an
-            ablation that must be named.
+        structures: structure detector name (default ``"geometric"``, the offline detector
+            of escalators and stairs from depth), or None for none; ``"annotations"``
+            (simulator truth) is an ablation that must be named.
         paths: path segmenter name.
         depth: depth estimator name, or None to fuse the sensor depth at its own resolution
             (fastest; low-resolution depth is handled by the fusion).
@@ -50,7 +50,7 @@ class BuildConfig:
     """
 
     signs: str = "ocr"
-    structures: str | None = None
+    structures: str | None = "geometric"
     paths: str = "seeded"
     depth: str | None = None
     masks: str | None = None
@@ -70,8 +70,8 @@ def resolve_structures(name: str | None) -> str | None:
         return None
     if name == "auto":
         raise ConfigError(
-            "structures 'auto' is gone: it silently read the simulator's true structures; pass 'none' (the default: "
-            f"there is no offline structure detector yet), a detector name, or '{TRUTH_BACKEND}' (simulator truth, "
+            "structures 'auto' is gone: it silently read the simulator's true structures; pass 'geometric' (the "
+            f"default, offline, from depth), 'none', another detector name, or '{TRUTH_BACKEND}' (simulator truth, "
             "the same as bench --oracle structures)"
         )
     return name

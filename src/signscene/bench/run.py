@@ -74,9 +74,8 @@ class BenchConfig:
         method: one of :data:`METHODS`.
         signs: sign detector.
         paths: path segmenter (``reasonnav`` forces ``geometric``).
-        structures: structure detector or ``none`` (the default: there is no offline structure
-            detector yet); ``annotations`` is simulator truth, the same as ``oracle``
-            ``structures``.
+        structures: structure detector (default ``geometric``, offline, from depth) or
+            ``none``; ``annotations`` is simulator truth, the same as ``oracle`` ``structures``.
         oracle: stages (of :data:`ORACLE_STAGES`) whose backend becomes simulator truth
             (``annotations``), for ablations; empty for perception only.
         parser: sign parser (``reasonnav`` forces its own vocabulary).
@@ -94,7 +93,7 @@ class BenchConfig:
     method: str = "signscene"
     signs: str = "ocr"
     paths: str = "seeded"
-    structures: str = "none"
+    structures: str = "geometric"
     oracle: tuple[str, ...] = ()
     parser: str = "offline"
     reasoner: str = "geometric"

@@ -130,7 +130,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     with tqdm(total=6, desc="simulate", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
         simulate_dataset(data, config, jobs=args.jobs, on_scenario=lambda n: bar.update(1))
     print("2/2 offline pipeline, perception only: OCR sign boards, offline parser with temporal merge, seeded paths, "
-          "no structure detector yet, fusion, sign-centric maps, geometric reasoner", file=sys.stderr)
+          "geometric structures from depth, fusion, sign-centric maps, geometric reasoner", file=sys.stderr)
     with tqdm(total=6, desc="bench", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
         summary = run_benchmark(data, out, BenchConfig(), jobs=args.jobs, on_scenario=lambda d, t: bar.update(1))
     q, p, t = summary["queries"], summary["parsing"], summary["tasks"]
@@ -193,9 +193,9 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     bench.add_argument("--signs", default="ocr", help="sign detector (default: ocr)")
     bench.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
     bench.add_argument(
-        "--structures", default="none",
-        help="structure detector (default: none: there is no offline structure detector yet, so structure "
-             "instructions find no structure; 'annotations' is simulator truth, the same as --oracle structures)",
+        "--structures", default="geometric",
+        help="structure detector (default: geometric: escalators and stairs, up or down, from depth; 'none' for "
+             "none; 'annotations' is simulator truth, the same as --oracle structures)",
     )
     bench.add_argument(
         "--oracle", default="", metavar="STAGES",
@@ -233,9 +233,8 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
         help="simulate a small dataset and run the whole offline pipeline on it (about 2 minutes)",
         description=(
             "Simulate six scenarios (a hospital and a mall, each with a three-scenario task), then run the offline "
-            "pipeline and the benchmark on them: no weights, no API key, no simulator truth (there is no offline "
-            "structure detector yet, so structures are none). Writes summary.json, report.md, the maps and the built "
-            "scenes to --out."
+            "pipeline and the benchmark on them: no weights, no API key, no simulator truth (structures come from the "
+            "offline geometric detector). Writes summary.json, report.md, the maps and the built scenes to --out."
         ),
     )
     demo.add_argument("--out", default="demo-out", help="output folder (default: demo-out)")

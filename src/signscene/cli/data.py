@@ -218,9 +218,9 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     build.add_argument("--out", required=True, help="output .signscene file")
     build.add_argument("--signs", default="ocr", help="sign detector (see `signscene backends`; default: ocr)")
     build.add_argument(
-        "--structures", default="none",
-        help="structure detector (default: none: there is no offline structure detector yet; 'annotations' is the "
-             "simulator's truth, an ablation that the scene's provenance labels as oracle)",
+        "--structures", default="geometric",
+        help="structure detector (default: geometric: escalators and stairs, up or down, from depth; 'none' for "
+             "none; 'annotations' is the simulator's truth, an ablation that the scene's provenance labels as oracle)",
     )
     build.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
     build.add_argument("--depth", default=None, help="depth estimator (default: the sensor depth at its own resolution)")

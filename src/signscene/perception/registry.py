@@ -105,6 +105,12 @@ _BUILTIN: tuple[BackendSpec, ...] = (
     ),
     BackendSpec(
         role=Role.STRUCTURES,
+        name="geometric",
+        target=f"{_P}.structures_geometric:GeometricStructureDetector",
+        description="escalators and stairs (up or down) as inclines in a gravity-aligned height map of depth (offline)",
+    ),
+    BackendSpec(
+        role=Role.STRUCTURES,
         name="annotations",
         target=f"{_P}.annotations:AnnotationStructureDetector",
         description="simulator ground truth structure masks and classes from a scenario's annotations/",

@@ -1,0 +1,200 @@
+"""The offline geometric structure detector on hand-built depth with known answers, and on one
+simulated view of an escalator."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from signscene.errors import ConfigError, DataError
+from signscene.geometry import se3
+from signscene.perception import create
+from signscene.perception.structures_geometric import GeometricStructureDetector, estimate_floor
+from signscene.types import Frame, Intrinsics
+
+
+TREAD_M, RISER_M = 0.3, 0.17
+# Camera looking along world +x, level: camera x right = world -y, y down = world -z, z forward = world +x.
+WORLD_FROM_LEVEL_CAMERA = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+
+def rotation_x(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _camera(camera_height: float, pitch_deg: float) -> np.ndarray:
+    return se3(WORLD_FROM_LEVEL_CAMERA @ rotation_x(-np.deg2rad(pitch_deg)), [0.0, 0.0, camera_height])
+
+
+def _render(kind: str, *, start_x: float = 2.5, length_m: float = 5.0, width_m: float = 1.6, angle_deg: float = 30.0,
+            camera_height: float = 1.5, pitch_deg: float = 15.0, size: tuple[int, int] = (256, 192),
+            noise_m: float = 0.0, seed: int = 0) -> tuple[Frame, np.ndarray]:
+    """A camera at the origin looking along world +x at a floor (z = 0) with one structure.
+
+    ``kind``: ``"floor"`` (nothing else), ``"up"`` (a plane rising at ``angle_deg`` from
+    x = ``start_x``, ``width_m`` wide), ``"down"`` (the same plane falling into an opening in
+    the floor) or ``"stairs"`` (steps of 0.3 m treads and 0.17 m risers from ``start_x``).
+    Returns the frame (640x480 RGB, depth of ``size``) and the (h, w) bool mask of the
+    structure's depth pixels.
+    """
+    w, h = size
+    k = Intrinsics(fx=500.0, fy=500.0, cx=319.5, cy=239.5, width=640, height=480)
+    kd = k.scaled(w, h)
+    pose = _camera(camera_height, pitch_deg)
+    v, u = np.mgrid[0:h, 0:w].astype(np.float64)
+    d = np.stack([(u - kd.cx) / kd.fx, (v - kd.cy) / kd.fy, np.ones_like(u)], axis=-1) @ pose[:3, :3].T
+    o = pose[:3, 3]
+    best = np.full((h, w), np.inf)
+    structure = np.zeros((h, w), bool)
+
+    def hit(t: np.ndarray, ok: np.ndarray, is_structure: bool) -> None:
+        ok = ok & (t > 0) & (t < best)
+        best[ok] = t[ok]
+        structure[ok] = is_structure
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_floor = -o[2] / d[..., 2]
+        p = o + d * t_floor[..., None]
+        in_opening = (p[..., 0] >= start_x) & (p[..., 0] <= start_x + length_m) & (np.abs(p[..., 1]) <= width_m / 2)
+        hit(t_floor, (d[..., 2] < 0) & ~(in_opening & (kind == "down")), False)
+        if kind in ("up", "down"):
+            slope = math.tan(math.radians(angle_deg)) * (1 if kind == "up" else -1)
+            # Plane z = slope * (x - start_x): n . p = c with n = (-slope, 0, 1).
+            n = np.array([-slope, 0.0, 1.0])
+            t = (-slope * start_x - o @ n) / (d @ n)
+            q = o + d * t[..., None]
+            hit(t, (q[..., 0] >= start_x) & (q[..., 0] <= start_x + length_m) & (np.abs(q[..., 1]) <= width_m / 2), True)
+        if kind == "stairs":
+            for i in range(int(length_m / TREAD_M)):
+                x0, z = start_x + i * TREAD_M, (i + 1) * RISER_M
+                t = (z - o[2]) / d[..., 2]
+                q = o + d * t[..., None]
+                hit(t, (q[..., 0] >= x0) & (q[..., 0] <= x0 + TREAD_M) & (np.abs(q[..., 1]) <= width_m / 2), True)
+                t = (x0 - o[0]) / d[..., 0]
+                q = o + d * t[..., None]
+                hit(t, (q[..., 2] >= z - RISER_M) & (q[..., 2] <= z) & (np.abs(q[..., 1]) <= width_m / 2), True)
+    depth = np.where(np.isfinite(best), best, 0.0)  # t is the camera z: the rays have unit z
+    depth = np.where(depth < 20.0, depth, 0.0)
+    if noise_m:
+        depth = np.where(depth > 0, depth + np.random.default_rng(seed).normal(0.0, noise_m, depth.shape), 0.0)
+    frame = Frame(index=0, timestamp=0.0, rgb=np.zeros((480, 640, 3), np.uint8), intrinsics=k, world_from_camera=pose,
+                  depth=depth.astype(np.float32))
+    return frame, structure & (depth > 0)
+
+
+def _iou_at_depth(det_mask: np.ndarray, truth: np.ndarray) -> float:
+    import cv2
+
+    small = cv2.resize(det_mask.astype(np.uint8), truth.shape[::-1], interpolation=cv2.INTER_NEAREST).astype(bool)
+    return float((small & truth).sum() / max((small | truth).sum(), 1))
+
+
+# --- smoke and exceptions -----------------------------------------------------------------------
+
+
+def test_registered_and_default() -> None:
+    from signscene.build import BuildConfig
+
+    assert isinstance(create("structures", "geometric"), GeometricStructureDetector)
+    assert BuildConfig().structures == "geometric"
+
+
+def test_bad_options_and_missing_depth() -> None:
+    with pytest.raises(ConfigError, match="min_incline_deg"):
+        GeometricStructureDetector(min_incline_deg=50.0, max_incline_deg=40.0)
+    with pytest.raises(ConfigError, match="cell_m"):
+        GeometricStructureDetector(cell_m=0.0)
+    frame, _ = _render("floor")
+    no_depth = Frame(index=0, timestamp=0.0, rgb=frame.rgb, intrinsics=frame.intrinsics,
+                     world_from_camera=frame.world_from_camera)
+    with pytest.raises(DataError, match="geometric"):
+        GeometricStructureDetector().detect_structures(no_depth)
+
+
+def test_floor_estimate() -> None:
+    pts = np.array([[1.0, 0.0, 0.3]] * 50 + [[1.0, 0.0, 0.47]] * 20)
+    floor = estimate_floor(pts, np.zeros(len(pts)), np.array([0.0, 0.0, 1.8]))
+    assert floor is not None and floor.height_m == pytest.approx(0.3) and floor.support == 50
+    assert estimate_floor(pts[:10], np.zeros(10), np.array([0.0, 0.0, 1.8])) is None  # too little ground
+
+
+# --- numerical correctness on known geometry -----------------------------------------------------
+
+
+def test_flat_floor_has_no_structure() -> None:
+    for pitch in (5.0, 15.0, 30.0):
+        frame, _ = _render("floor", pitch_deg=pitch, noise_m=0.01)
+        assert GeometricStructureDetector().detect_structures(frame) == []
+
+
+@pytest.mark.parametrize("kind, level", [("up", 1), ("down", -1)])
+def test_inclined_plane_is_an_escalator_with_its_direction(kind: str, level: int) -> None:
+    # A 30-degree descent is only seen from near its top edge (farther away it hides itself).
+    view = {"start_x": 2.5, "pitch_deg": 15.0} if kind == "up" else {"start_x": 1.0, "pitch_deg": 30.0}
+    frame, truth = _render(kind, noise_m=0.005, **view)
+    dets = GeometricStructureDetector().detect_structures(frame)
+    assert [(d.label, d.level_change, d.backend) for d in dets] == [("escalator", level, "geometric")]
+    det = dets[0]
+    assert det.mask is not None and det.mask.shape == (480, 640) and 0.3 <= det.score <= 1.0
+    assert _iou_at_depth(det.mask, truth) > 0.6
+
+
+def test_steps_are_stairs() -> None:
+    frame, truth = _render("stairs", noise_m=0.005)
+    dets = GeometricStructureDetector().detect_structures(frame)
+    assert [(d.label, d.level_change) for d in dets] == [("stairs", 1)]
+    assert _iou_at_depth(dets[0].mask, truth) > 0.6
+
+
+def test_gentle_ramp_and_wall_like_slope_are_not_structures() -> None:
+    # A 6-degree wheelchair ramp and a 60-degree slope are neither stairs nor escalators.
+    for angle in (6.0, 60.0):
+        frame, _ = _render("up", angle_deg=angle)
+        assert GeometricStructureDetector().detect_structures(frame) == []
+
+
+def test_speed_on_lidar_depth() -> None:
+    frame, _ = _render("stairs", noise_m=0.01)
+    detector = GeometricStructureDetector()
+    detector.detect_structures(frame)
+    t0 = time.perf_counter()
+    for _ in range(5):
+        detector.detect_structures(frame)
+    assert (time.perf_counter() - t0) / 5 < 0.1  # about 15-25 ms on one free core; generous for loaded CI
+
+
+# --- a simulated view ---------------------------------------------------------------------------
+
+
+def test_simulated_escalator_seen_from_its_foot() -> None:
+    """A rendered mall: standing 2 m before an up escalator, it is found, with its class and direction."""
+    seed, cls = 1, "escalator"
+    from signscene.sim.envs import EnvType
+    from signscene.sim.generate import generate_world
+    from signscene.sim.record import default_intrinsics
+    from signscene.sim.render import Renderer
+
+    world = generate_world(EnvType.MALL_B, seed)
+    truth = next(s for s in world.structures if s.structure_class.value == cls)
+    assert truth.level_change == 1
+    yaw = truth.box.yaw_rad
+    forward = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    left = np.array([-np.sin(yaw), np.cos(yaw), 0.0])
+    # Camera axes: x right (-left), y down, z forward, pitched 10 degrees down.
+    pitch = np.deg2rad(10.0)
+    z_axis = np.cos(pitch) * forward - np.sin(pitch) * np.array([0.0, 0.0, 1.0])
+    y_axis = np.cross(z_axis, -left)
+    position = np.asarray(truth.entry_point) - 1.5 * forward + np.array([0.0, 0.0, 1.5])
+    pose = se3(np.stack([-left, y_axis, z_axis], axis=1), position)
+    k = default_intrinsics(640, 480, 66.0)
+    view = Renderer(world).render(k.scaled(256, 192), pose)
+    frame = Frame(index=0, timestamp=0.0, rgb=np.zeros((480, 640, 3), np.uint8), intrinsics=k, world_from_camera=pose,
+                  depth=view.depth.astype(np.float32))
+    dets = GeometricStructureDetector().detect_structures(frame)
+    assert [(d.label, d.level_change) for d in dets] == [(cls, 1)]
+    on_structure = view.instance_ids == 1000 + truth.id  # sim.instances: 1000 + i is structure i
+    assert _iou_at_depth(dets[0].mask, on_structure) > 0.5
