@@ -133,6 +133,7 @@ class TrueStructure:
     id: int
     cls: str
     footprint: Polygon
+    level_change: int = 0
 
 
 def true_signs(world: dict[str, Any]) -> list[TrueSign]:
@@ -176,6 +177,7 @@ def true_structures(world: dict[str, Any]) -> list[TrueStructure]:
             id=int(s["id"]),
             cls=str(s["structure_class"]),
             footprint=box_footprint(s["box"]["centre"], s["box"]["size"], float(s["box"]["yaw_rad"])),
+            level_change=int(s.get("level_change", 0)),
         )
         for s in world["structures"]
     ]
@@ -263,6 +265,61 @@ def structure_metrics(scene: SignScene, truths: list[TrueStructure], visible: se
     }
 
 
+STRUCTURE_CLASSES = ("escalator", "stairs", "lift", "travelator")
+
+
+def detector_structure_metrics(scene: SignScene, truths: list[TrueStructure], visible: set[int]) -> dict[str, Any]:
+    """Per-class counts for a structure detector's fused scene (see ``aggregate_detector``).
+
+    A fused structure is a true positive of its class when its footprint overlaps a true
+    structure of that class (any visible or not: a structure seen in a frame it was not
+    counted visible in is still there); a visible true structure is recalled when some
+    fused structure of its class overlaps it. The OBB IoU of a recalled structure is the
+    top-down footprint IoU with the best-overlapping fused box of its class; its direction is
+    right when that box's ``level_change`` equals the truth's (escalators and stairs).
+    """
+    fused = [(st, Polygon(st.corners_xy())) for st in scene.structures]
+    out: dict[str, Any] = {c: {"true": 0, "recalled": 0, "fused": 0, "fused_right": 0} for c in STRUCTURE_CLASSES}
+    ious: list[float] = []
+    direction = {"known": 0, "right": 0, "unknown": 0}
+    for st, poly in fused:
+        row = out[st.cls.value]
+        row["fused"] += 1
+        row["fused_right"] += any(t.cls == st.cls.value and poly.intersection(t.footprint).area > 0 for t in truths)
+    for t in truths:
+        if t.id not in visible:
+            continue
+        out[t.cls]["true"] += 1
+        overlaps = [(poly.intersection(t.footprint).area / poly.union(t.footprint).area, st)
+                    for st, poly in fused if st.cls.value == t.cls and poly.intersection(t.footprint).area > 0]
+        if not overlaps:
+            continue
+        iou, st = max(overlaps, key=lambda o: o[0])
+        out[t.cls]["recalled"] += 1
+        ious.append(iou)
+        if t.level_change:
+            if st.level_change == 0:
+                direction["unknown"] += 1
+            else:
+                direction["known"] += 1
+                direction["right"] += st.level_change == t.level_change
+    return {"per_class": out, "obb_iou": ious, "direction": direction}
+
+
+def aggregate_detector(results: list[dict[str, Any]]) -> dict[str, Any]:
+    """Precision and recall per class, mean OBB IoU and up/down accuracy over scenarios."""
+    rows = [r["structure_detector"] for r in results]
+    per_class = {}
+    for c in STRUCTURE_CLASSES:
+        n = {k: sum(r["per_class"][c][k] for r in rows) for k in ("true", "recalled", "fused", "fused_right")}
+        per_class[c] = {**n, "precision": round(n["fused_right"] / n["fused"], 3) if n["fused"] else None,
+                        "recall": round(n["recalled"] / n["true"], 3) if n["true"] else None}
+    ious = [v for r in rows for v in r["obb_iou"]]
+    d = {k: sum(r["direction"][k] for r in rows) for k in ("known", "right", "unknown")}
+    return {"per_class": per_class, "obb_iou_mean": _mean(ious), "obb_iou_median": _median(ious),
+            "up_down": {**d, "accuracy": round(d["right"] / d["known"], 3) if d["known"] else None}}
+
+
 def _closed(grid: np.ndarray, cell_m: float) -> np.ndarray:
     k = max(1, int(round(CLOSE_M / cell_m))) | 1
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
@@ -319,6 +376,37 @@ def ground_cells(frame: Frame, cell_m: float, max_depth_m: float) -> np.ndarray:
 
 
 # --- per-scenario quality -------------------------------------------------------------------
+
+
+def evaluate_structures(path: str, name: str, config: FusionConfig) -> dict[str, Any]:
+    """Fuse one scenario's structures from detector ``name`` and score them (``--structures-only``)."""
+    t_start = time.perf_counter()
+    scenario = open_scenario(path)
+    ann = read_annotations(path)
+    truths = true_structures(ann.world)
+    detector = create("structures", name, **({"scenario_dir": path} if name == "annotations" else {}))
+    builder = SceneBuilder(config, backends={"structures": name})
+    visible: set[int] = set()
+    seconds = 0.0
+    for position in range(len(scenario)):
+        frame = scenario[position]
+        ids = cv2.resize(ann.mask(frame.index), frame.depth.shape[::-1], interpolation=cv2.INTER_NEAREST)
+        ids = np.where((frame.depth > 0) & (frame.depth <= config.max_depth_m), ids, 0)
+        for t in truths:
+            if int((ids == STRUCTURE_ID_BASE + t.id).sum()) >= config.structure_min_points:
+                visible.add(t.id)
+        t0 = time.perf_counter()
+        detections = detector.detect_structures(frame)
+        seconds += time.perf_counter() - t0
+        builder.add(frame, structures=detections)
+    return {"path": path, "env": ann.env_type, "frames": len(scenario),
+            "structure_detector": detector_structure_metrics(builder.build(), truths, visible),
+            "detector_ms_per_frame": round(1000 * seconds / len(scenario), 2),
+            "seconds": round(time.perf_counter() - t_start, 1)}
+
+
+def _evaluate_structures_star(args: tuple[str, str, FusionConfig]) -> dict[str, Any]:
+    return evaluate_structures(*args)
 
 
 def evaluate_scenario(path: str, use_ocr: bool, config: FusionConfig) -> dict[str, Any]:
@@ -743,10 +831,30 @@ def main() -> None:
     ap.add_argument("--timing-scenarios", type=int, default=None, help="scenarios for speed and memory (default 4, quick 2)")
     ap.add_argument("--repeats", type=int, default=None, help="timing repeats, best kept (default 3)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--structures", default="geometric",
+                    help="structure detector scored with --structures-only (default: geometric)")
+    ap.add_argument("--structures-only", action="store_true",
+                    help="only score --structures: per-class precision and recall, OBB IoU, up/down accuracy")
     ap.add_argument("--tsdf-worker", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.tsdf_worker:
         print(json.dumps(tsdf_worker(json.loads(args.tsdf_worker))))
+        return
+    if args.structures_only:
+        start = time.perf_counter()
+        with tempfile.TemporaryDirectory(prefix="signscene-fusion-") as tmp:
+            paths, dataset_info = scenario_paths(args, Path(tmp))
+            work = [(p, args.structures, FusionConfig()) for p in paths]
+            if args.jobs > 1:
+                with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+                    results = list(pool.map(_evaluate_structures_star, work))
+            else:
+                results = [_evaluate_structures_star(w) for w in work]
+        print(json.dumps({"benchmark": "fusion --structures-only", "structures": args.structures,
+                          "dataset": dict(dataset_info, scenarios=len(results)),
+                          **aggregate_detector(results),
+                          "detector_ms_per_frame": _mean([r["detector_ms_per_frame"] for r in results]),
+                          "seconds": round(time.perf_counter() - start, 1)}, indent=1))
         return
     start = time.perf_counter()
     config = FusionConfig()
