@@ -169,3 +169,27 @@ def test_bad_inputs() -> None:
         shape_input(np.zeros((3, 3, 3)))
     with pytest.raises(DataError):
         binarize_symbol(np.zeros((8, 8), np.uint8))
+
+
+def test_an_arrow_broken_into_pieces_is_still_an_arrow(classifier: SymbolClassifier) -> None:
+    """Blur and thresholding can cut a thin outlined arrow in two; a sure reading of an
+    arrow survives that, while two letters side by side stay no symbol."""
+    rng = np.random.default_rng(11)
+    read = 0
+    for instr in (Instruction.LEFT, Instruction.FORWARD_RIGHT, Instruction.BACKWARDS):
+        mask = binarize_symbol(_view(instr, 56, "line_triangle", rng))
+        ys, xs = np.nonzero(mask)
+        cut = mask.copy()
+        cy, cx = int(ys.mean()), int(xs.mean())
+        if np.ptp(xs) >= np.ptp(ys):
+            cut[:, cx] = False  # a one-pixel gap across the shaft
+        else:
+            cut[cy, :] = False
+        count, _ = cv2.connectedComponents(cut.astype(np.uint8))
+        assert count - 1 >= 2
+        match = classifier.classify_pieces(cut, count - 1)
+        read += match is not None and match.instruction is instr
+    assert read >= 2
+    pair = np.hstack([_glyph("I"), _glyph("L")])
+    match = classifier.classify_pieces(pair, 2)
+    assert match is None or match.instruction not in (Instruction.FORWARD, Instruction.LEFT, Instruction.BACKWARDS)

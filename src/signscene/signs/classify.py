@@ -37,6 +37,7 @@ __all__ = [
     "CLASS_NAMES",
     "DEFAULT_SYMBOLS",
     "INPUT_PX",
+    "BROKEN_SCORE",
     "MULTI_PART_SYMBOLS",
     "NONE_CLASS",
     "SymbolClassifier",
@@ -70,6 +71,9 @@ MULTI_PART_SYMBOLS: frozenset[Instruction] = frozenset(
     }
 )
 """Symbols that may be drawn in several separate pieces; an arrow is one connected shape."""
+
+BROKEN_SCORE = 0.9
+"""Lowest probability at which a shape in several pieces is taken for a one-piece symbol."""
 
 _WEIGHTS = "symbols.npz"
 
@@ -254,6 +258,19 @@ class SymbolClassifier:
         """
         # An empty mask's row is all "none", which match() answers with None.
         return self.match(self.probabilities([mask])[0], among=among)
+
+    def classify_pieces(self, mask: np.ndarray, pieces: int) -> SymbolMatch | None:
+        """The symbol a shape drawn in ``pieces`` separate parts shows.
+
+        Several pieces are a pictogram (:data:`MULTI_PART_SYMBOLS`) unless the classifier is
+        sure (probability >= :data:`BROKEN_SCORE`) of another symbol: an arrow broken apart
+        by blur or by thresholding a thin outline.
+        """
+        probs = self.probabilities([mask])[0]
+        match = self.match(probs)
+        if pieces <= 1 or match is None or match.instruction in MULTI_PART_SYMBOLS or match.score >= BROKEN_SCORE:
+            return match
+        return self.match(probs, among=MULTI_PART_SYMBOLS)
 
     def classify_image(self, rgb: np.ndarray) -> SymbolMatch | None:
         """Classify an RGB crop holding one symbol on a plain background."""

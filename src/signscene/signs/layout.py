@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from signscene.signs.classify import MULTI_PART_SYMBOLS, SymbolClassifier, SymbolMatch
+from signscene.signs.classify import SymbolClassifier, SymbolMatch
 from signscene.signs.rows import (
     BAND_HALF, MIN_CONTRAST, OTHER_BAND, ROW_HEIGHT_CAP, Blob, Box, Segment, best_symbol, find_blobs, is_speck, is_text,
     line_boxes, pair_segments, row_mask, rows_of, split_segments, union,
@@ -151,8 +151,7 @@ def _tall_symbols(mask: np.ndarray, lines: Sequence[Box], h: float, classifier: 
             continue
         window = labels[int(y0) : int(y1), int(x0) : int(x1)]
         shape = np.isin(window, [p[0] for p in group])
-        among = MULTI_PART_SYMBOLS if len(group) > 1 else None
-        match = classifier.classify(shape, among=among)
+        match = classifier.classify_pieces(shape, len(group))
         if match is not None and match.score >= (max(min_score, _SMALL_SCORE) if small else min_score):
             out.append(Tall(box=(x0, y0, x1, y1), match=match))
     return out

@@ -30,7 +30,7 @@ import cv2
 import numpy as np
 
 from signscene.instructions import Instruction
-from signscene.signs.classify import MULTI_PART_SYMBOLS, SymbolClassifier, SymbolMatch
+from signscene.signs.classify import SymbolClassifier, SymbolMatch
 
 __all__ = [
     "BAND_HALF", "MIN_CONTRAST", "OTHER_BAND", "ROW_HEIGHT_CAP", "Blob", "Box", "Segment", "best_symbol", "find_blobs",
@@ -327,8 +327,7 @@ def symbol_match(
     parts = sum(1 for b in group if not is_speck(b, h))
     # Pieces enclosed by another (a lift's triangles in its frame) do not make a shape multi-part.
     parts -= sum(1 for b in group if any(o is not b and o.x0 <= b.x0 and b.x1 <= o.x1 and o.y0 <= b.y0 and b.y1 <= o.y1 for o in group))
-    among = MULTI_PART_SYMBOLS if parts > 1 else None
-    match = classifier.classify(group_mask(labels, group), among=among)
+    match = classifier.classify_pieces(group_mask(labels, group), parts)
     if small and match is not None and match.score < _SMALL_SYMBOL_SCORE:
         # As tall as the letters (a thin arrow set at cap height, which recognisers read
         # as "7"): a symbol only when the classifier is sure.
