@@ -16,7 +16,7 @@ from signscene.errors import ConfigError
 from signscene.bench.stats import mcnemar_exact, wilson_interval
 from signscene.bench.tasks import run_task
 from signscene.cli import main
-from signscene.io import DEAD_END, TaskGraph
+from signscene.io import DEAD_END, Query, QueryOption, TaskGraph, write_query
 from signscene.sim.dataset import DatasetConfig, simulate_dataset
 from signscene.sim.record import RecordConfig
 
@@ -177,18 +177,18 @@ def test_random_method_is_seeded_chance(dataset: Path, tmp_path: Path) -> None:
 
 
 class _Scripted:
-    """An agent that plays a fixed list of actions (for the harness semantics)."""
+    """An algorithm that plays a fixed list of actions (for the harness semantics)."""
 
     def __init__(self, actions: list[str]) -> None:
         self.actions = list(actions)
+        self.calls: list[tuple[object, object]] = []
+        self.goals: list[object] = []
 
-    def SetGoal(self, destination: str) -> None:  # noqa: N802
-        pass
+    def SetGoal(self, destination: object) -> None:  # noqa: N802
+        self.goals.append(destination)
 
-    def Clear(self) -> None:  # noqa: N802
-        pass
-
-    def ProcessScenario(self, root: object, env: str, scenario: str) -> str:  # noqa: N802
+    def ProcessScenario(self, root: object, env: object, scenario: object) -> str:  # noqa: N802
+        self.calls.append((env, scenario))
         return self.actions.pop(0) if self.actions else "A"
 
 
@@ -202,18 +202,79 @@ def _task() -> TaskGraph:
     return TaskGraph(task_id=1, destination="X", start_id=1, end_id=3, graph=g)
 
 
+@pytest.fixture
+def harness_root(tmp_path: Path) -> Path:
+    """E1/T1 of :func:`_task`: queries at S1 (A, B, E: E has no edge) and S2 (C, D); S3 is a terminal node without a folder."""
+    from signscene.io import write_task
+
+    for scenario, letters in ((1, "ABE"), (2, "CD")):
+        write_query(tmp_path / "E1" / f"S{scenario}" / "VQA" / "query.json",
+                    Query(options=tuple(QueryOption(letter=c, point_uv=(1.0, 1.0), frame_id=0) for c in letters)))
+    write_task(tmp_path / "E1" / "T1", _task())
+    return tmp_path
+
+
 @pytest.mark.parametrize(
-    "actions, ok, reason",
+    "actions, steps, reason",
     [
-        (["A", "C", "done"], True, "reached"),
-        (["A", "back", "A", "C", "done"], True, "reached"),
-        (["B"], False, "dead end"),
-        (["Z"], False, "invalid action"),
-        (["done"], False, "'done' at S1"),
-        (["back"], False, "'back' at the start"),
-        (["A", "D"] * 30, False, "more than 50 steps"),
+        (["A", "C"], 3, "reached terminal end node S3"),
+        (["A", "back", "back", "A", "C"], 4, "reached terminal end node S3"),
+        (["A", "back", "C"], 3, "reached terminal end node S3"),
+        (["B"], -1, "dead end after 'B' at S1"),
+        (["Z"], -1, "invalid action 'Z' at S1"),
+        (["C"], -1, "invalid action 'C' at S1"),
+        (["done"], -1, "'done' at S1"),
+        (["back", "back"], -1, "empty scenario stack"),
+        (["E"], -1, "has no edge"),
+        (["A", "D"] * 30, -1, "more than 50 steps"),
     ],
 )
-def test_harness_semantics(actions: list[str], ok: bool, reason: str) -> None:
-    result = run_task(_task(), _Scripted(actions), "/nowhere", "E1")
-    assert result.succeeded is ok and reason in result.reason
+def test_harness_semantics(harness_root: Path, actions: list[str], steps: int, reason: str) -> None:
+    import harness
+
+    result = run_task(_task(), _Scripted(actions), harness_root, "E1")
+    assert (result.succeeded, result.steps) == (steps != -1, steps) and reason in result.reason
+    if "their harness stops with an error" in result.reason:
+        with pytest.raises(IndexError):
+            harness.run_task(str(harness_root), 1, 1, _Scripted(actions))
+    else:
+        assert harness.run_task(str(harness_root), 1, 1, _Scripted(actions)) == steps
+
+
+def test_harness_calls_with_integers_and_a_list_goal(harness_root: Path) -> None:
+    algorithm = _Scripted(["A", "back", "C"])
+    result = run_task(_task(), algorithm, harness_root, "E1")
+    assert algorithm.goals == [["X"]] and algorithm.calls == [(1, 1), (1, 2), (1, 2)]
+    assert result.actions == ("A", "back", "C") and result.scenarios == (1, 2, 2) and result.step_count == 3
+    letters = run_task(_task(), _Scripted(["A", "D"] * 30), harness_root, "E1")
+    assert letters.step_count == 51 and len(letters.actions) == 50  # 50 letters are taken, the 51st is not asked
+
+
+def test_harness_selection_skips_1b(tmp_path: Path) -> None:
+    from signscene.io import open_dataset
+    from signscene.io.dataset import harness_selection
+
+    for folder in ("E1/S1", "E1/T1", "E1/T1b", "E1/T2", "E1b/S1", "E1b/T1", "Emall/S1", "E10/S1", "E10/T1"):
+        (tmp_path / folder).mkdir(parents=True)
+    ds = open_dataset(tmp_path)
+    assert [e.name for e in ds.environments] == ["E1", "E1b", "E10", "Emall"]
+    default = harness_selection(ds)
+    assert [(e.name, list(e.tasks)) for e in default.dataset.environments] == [("E1", ["T1", "T2"]), ("E10", ["T1"])]
+    assert default.skipped == ("E1/T1b", "E1b", "Emall")
+    both = harness_selection(ds, include_1b=True)
+    assert [(e.name, list(e.tasks)) for e in both.dataset.environments] == [
+        ("E1", ["T1", "T1b", "T2"]), ("E1b", ["T1"]), ("E10", ["T1"])]
+    assert both.skipped == ("Emall",)
+
+
+def test_restated_harness_and_bench_give_the_same_task_outcomes(dataset: Path, tmp_path: Path) -> None:
+    import harness
+    from signscene.bench.tasks import SignSceneAgent
+
+    config = BenchConfig(**FAST)
+    summary = run_benchmark(dataset, tmp_path / "run", config)
+    ours = {r["key"]: r for r in map(json.loads, (tmp_path / "run" / "tasks.jsonl").read_text().splitlines())}
+    assert ours and summary["tasks"]["rules"].startswith("SiGNgapore TaskEngine rules")
+    assert "Rules: SiGNgapore TaskEngine rules" in (tmp_path / "run" / "report.md").read_text()
+    agent = SignSceneAgent(config, scenes_dir=tmp_path / "run" / "scenes")  # the scenes the run built
+    assert harness.run_all(str(dataset), agent) == {key: r["steps"] for key, r in ours.items()}

@@ -171,6 +171,10 @@ def write_report(out: Path, records: list[dict[str, Any]], tasks: list[dict[str,
     t = summary["tasks"]
     lines += ["", "## Tasks (the authors' interactive harness)", "",
               f"{t['succeeded']}/{t['total']} succeeded" + (f", mean {t['mean_steps']} steps." if t["mean_steps"] else "."), ""]
+    if t.get("rules"):
+        skipped = ", ".join(t.get("skipped") or []) or "none"
+        lines += [f"Rules: {t['rules']}. Skipped as their benchmark does: {skipped}"
+                  + (" (E1b/T1b included on request)." if t.get("include_1b") else "."), ""]
     if tasks:
         lines += ["| task | destination | result | steps | actions |", "|---|---|---|---|---|"]
         lines += [f"| {r['key']} | {r['destination']} | {'ok' if r['succeeded'] else r['reason']} | {r['steps']} | {' '.join(r['actions'])} |"

@@ -88,6 +88,8 @@ class BenchConfig:
         masks: mask refiner for the detections' boxes (e.g. ``sam2``), or None.
         backend_options: extra options per perception role (e.g. ``models_dir``).
         seed: seed of the ``random`` method.
+        min_confidence: query points are lifted from depth pixels of at least this confidence
+            (0..2; 0 uses every pixel with depth).
     """
 
     method: str = "signscene"
@@ -107,11 +109,14 @@ class BenchConfig:
     vlm_options: dict[str, Any] = field(default_factory=dict)
     """``cache_path``, ``no_cache``, ``replay`` for the VLM (never a key)."""
     seed: int = 0
+    min_confidence: int = 1
 
     def effective(self) -> BenchConfig:
         """The configuration as run: the method's forced settings, then the oracle stages."""
         if self.method not in METHODS:
             raise ConfigError(f"unknown method {self.method!r}; choose one of {', '.join(METHODS)}")
+        if self.min_confidence not in (0, 1, 2):
+            raise ConfigError(f"min_confidence must be 0, 1 or 2 (depth confidence levels), got {self.min_confidence!r}")
         oracle = parse_oracle(self.oracle if isinstance(self.oracle, str) else ",".join(self.oracle))
         config = replace(self, structures=resolve_structures(self.structures) or "none", oracle=oracle)
         if self.method == "reasonnav":
@@ -250,7 +255,8 @@ def _run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> l
     if scenario.query is not None:
         for o in scenario.query.options:
             try:
-                options[o.letter] = lift_pixel(scenario.frame_by_id(o.frame_id), o.point_uv)
+                options[o.letter] = lift_pixel(scenario.frame_by_id(o.frame_id), o.point_uv,
+                                               min_confidence=config.min_confidence)
             except SignSceneError as exc:
                 option_failures.append(f"option {o.letter}: {exc}")
     records: list[dict[str, Any]] = []
@@ -373,11 +379,17 @@ def run_benchmark(
     *,
     jobs: int = 1,
     resume: bool = False,
+    include_1b: bool = False,
     on_scenario: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
-    """Run the per-query benchmark and the tasks; write JSONL, summary.json and report.md."""
+    """Run the per-query benchmark and the tasks; write JSONL, summary.json and report.md.
+
+    Tasks run by the authors' harness rules (:mod:`signscene.bench.tasks`) on the tasks their
+    benchmark runs: ``E1b`` and ``T1b`` only with ``include_1b``. Queries come from every scenario.
+    """
     from signscene.bench.report import summarize_run, write_report
-    from signscene.bench.tasks import run_tasks
+    from signscene.bench.tasks import HARNESS_RULES, run_tasks
+    from signscene.io.dataset import harness_selection
 
     config = config.effective()
     out = Path(out_dir)
@@ -413,8 +425,10 @@ def run_benchmark(
         for records in ordered_map(_run_scenario, work, jobs):
             take(records)
     records = [done[q.key] for q in queries if q.key in done]
-    tasks = run_tasks(ds, out, config, resume=resume)
+    tasks = run_tasks(ds, out, config, resume=resume, include_1b=include_1b)
     summary = summarize_run(records, tasks, config, dataset=str(dataset))
+    summary["tasks"].update(rules=HARNESS_RULES, include_1b=include_1b,
+                            skipped=list(harness_selection(ds, include_1b=include_1b).skipped))
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     write_report(out, records, tasks, summary)
     return summary

@@ -77,14 +77,15 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         method=args.method, signs=args.signs, paths=args.paths, structures=args.structures, oracle=oracle,
         parser=args.parser, reasoner=args.reasoner, vlm=args.vlm, threshold=args.threshold, stride=args.stride,
         depth=args.depth, masks=args.masks, backend_options=_backend_options(args, chosen),
-        vlm_options=_vlm_options(args), seed=args.seed,
+        vlm_options=_vlm_options(args), seed=args.seed, min_confidence=args.min_confidence,
     )
     with tqdm(desc=f"bench {args.method}", unit="scenario", disable=args.quiet or None, file=sys.stderr) as bar:
         def progress(done: int, total: int) -> None:
             bar.total = total
             bar.update(1)
 
-        summary = run_benchmark(args.dataset, args.out, config, jobs=args.jobs, resume=args.resume, on_scenario=progress)
+        summary = run_benchmark(args.dataset, args.out, config, jobs=args.jobs, resume=args.resume,
+                                include_1b=args.include_1b, on_scenario=progress)
     _print_summary(summary)
     print(f"report: {args.out}/report.md   summary: {args.out}/summary.json")
     return 0
@@ -213,6 +214,14 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     bench.add_argument("--stride", type=int, default=1, help="use every n-th frame")
     bench.add_argument("--jobs", type=int, default=1, help="parallel processes; results do not depend on it")
     bench.add_argument("--resume", action="store_true", help="skip scenarios and tasks already in DIR")
+    bench.add_argument(
+        "--include-1b", action="store_true",
+        help="also run the E1b environment and T1b tasks, which the authors' BenchmarkEngine skips (default: skipped)",
+    )
+    bench.add_argument(
+        "--min-confidence", type=int, choices=[0, 1, 2], default=1,
+        help="lift query points only from depth of at least this confidence (0 = any depth; default: 1)",
+    )
     add_vlm_arguments(bench)
     bench.set_defaults(func=_cmd_bench)
 

@@ -8,6 +8,7 @@ may have ``"type": "terminal"``; node 666 is a dead end. ``GT.json`` is ``{"GT":
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -69,11 +70,16 @@ def _load_json(path: Path) -> Any:
 
 
 def read_task(task_dir: str | Path) -> TaskGraph:
-    """Read ``T<n>/task.json`` (and ``GT.json`` if present) with validation."""
+    """Read ``T<n>/task.json`` (and ``GT.json`` if present) with validation.
+
+    The folder is named ``T<number>``, optionally with a lower-case suffix (the release's
+    ``T1b``); ``task_id`` is the number.
+    """
     task_dir = Path(task_dir)
     name = task_dir.name
-    if not (name.startswith("T") and name[1:].isdigit()):
-        raise DataError("task folder must be named T<number>", path=task_dir)
+    numbered = re.match(r"^T(\d+)[a-z]*$", name)
+    if numbered is None:
+        raise DataError("task folder must be named T<number> (optionally with a suffix, as in T1b)", path=task_dir)
     path = task_dir / "task.json"
     data = _load_json(path)
     if not isinstance(data, dict):
@@ -106,7 +112,7 @@ def read_task(task_dir: str | Path) -> TaskGraph:
             raise DataError('expected {"GT": ...}', path=gt_path, field="GT")
         ground_truth = gt["GT"]
     return TaskGraph(
-        task_id=int(name[1:]),
+        task_id=int(numbered.group(1)),
         destination=data["destination"],
         start_id=int(data["startID"]),
         end_id=int(data["endID"]),

@@ -128,17 +128,37 @@ def ground(
     )
 
 
-def lift_pixel(frame: Frame, point_uv: tuple[float, float], *, window_px: int = 3, max_window_px: int = 12) -> np.ndarray:
+def lift_pixel(
+    frame: Frame,
+    point_uv: tuple[float, float],
+    *,
+    window_px: int = 3,
+    max_window_px: int = 12,
+    min_confidence: int = 1,
+) -> np.ndarray:
     """3D world point of an RGB pixel, from the frame's depth and pose.
 
     The depth at that pixel (scaled into the depth image, which may be smaller) is the median
     of the valid values in a small window, widened up to ``max_window_px`` for sparse depth.
+
+    Args:
+        frame: the frame the point is given in.
+        point_uv: the RGB pixel (u, v).
+        window_px: half-size of the first depth window.
+        max_window_px: the widest half-size tried.
+        min_confidence: depth pixels whose confidence (0..2, when the frame has it) is below
+            this are not used; 0 uses every pixel with depth.
 
     Raises:
         DataError: no valid depth near the pixel.
     """
     if frame.depth is None:
         raise DataError(f"frame {frame.index} has no depth to lift a query point", field="depth")
+    if not 0 <= min_confidence <= 2:
+        raise DataError(f"min_confidence must be 0, 1 or 2, got {min_confidence}", field="min_confidence")
+    trusted = frame.depth > 0
+    if frame.confidence is not None and min_confidence > 0:
+        trusted &= frame.confidence >= min_confidence
     k = frame.depth_intrinsics
     sx = k.width / frame.intrinsics.width
     sy = k.height / frame.intrinsics.height
@@ -147,14 +167,19 @@ def lift_pixel(frame: Frame, point_uv: tuple[float, float], *, window_px: int = 
     ui, vi = int(round(u)), int(round(v))
     w = window_px
     while w <= max_window_px:
-        patch = frame.depth[max(vi - w, 0) : vi + w + 1, max(ui - w, 0) : ui + w + 1]
-        valid = patch[np.isfinite(patch) & (patch > 0)]
+        window = (slice(max(vi - w, 0), vi + w + 1), slice(max(ui - w, 0), ui + w + 1))
+        patch = frame.depth[window]
+        valid = patch[np.isfinite(patch) & trusted[window]]
         if len(valid):
             z = float(np.median(valid))
             p_cam = np.array([[(u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z]])
             return transform_points(frame.world_from_camera, p_cam)[0]
         w *= 2
-    raise DataError(f"no valid depth near pixel {point_uv} in frame {frame.index}", field="depth")
+    raise DataError(
+        f"no valid depth near pixel {point_uv} in frame {frame.index}"
+        + (f" with confidence >= {min_confidence}" if frame.confidence is not None and min_confidence > 0 else ""),
+        field="depth",
+    )
 
 
 def choose_option(subgoal: np.ndarray, options: dict[str, np.ndarray]) -> tuple[str, dict[str, float]]:
