@@ -140,8 +140,30 @@ BAD_CASES = {
     "missing camera matrix": (lambda d: (d / "camera_matrix.csv").unlink(), "camera_matrix.csv", None),
     "empty images": (lambda d: [p.unlink() for p in (d / "images").iterdir()], "no image files", None),
     "no images at all": (lambda d: shutil.rmtree(d / "images"), "no images/ folder and no rgb.mp4", None),
-    "depth count mismatch": (lambda d: (d / "depth" / "000002.png").unlink(), "3 depth files but odometry.csv has 4", None),
-    "confidence count mismatch": (lambda d: (d / "confidence" / "000000.png").unlink(), "confidence", None),
+    "depth of no frame": (
+        lambda d: [p.rename(p.with_name(f"{int(p.stem) + 100:06d}.png")) for p in sorted((d / "depth").iterdir(), reverse=True)],
+        "no depth file matches a frame",
+        None,
+    ),
+    "two images missing": (
+        lambda d: [(d / "images" / f"{i:06d}.png").unlink() for i in (1, 2)], "no image file for frame(s) [1, 2]", None
+    ),
+    "odometry column misspelt": (lambda d: _rewrite(d / "odometry.csv", "qx", "q_x"), "column 6 is 'q_x', expected 'qx'", 1),
+    "imu column misspelt": (lambda d: _rewrite(d / "imu.csv", "gy", "wy"), "expected 'gy'", 1),
+    "odometry 15 columns, bad focal length": (
+        lambda d: (d / "odometry.csv").write_text(
+            "timestamp, frame, x, y, z, qx, qy, qz, qw, fx, fy, cx, cy, distortion_center_x, distortion_center_y\n"
+            "10.0, 000000, 0, 1.5, 0, 0, 0, 0, 1, 50, x, 31.5, 23.5, , \n"
+        ),
+        "not a number: 'x'",
+        2,
+    ),
+    "camera matrix of turned frames": (
+        lambda d: (d / "camera_matrix.csv").write_text("50,0,23.5\n0,50,31.5\n0,0,1\n"), "turned by 90 degrees", None
+    ),
+    "camera matrix far off centre": (
+        lambda d: (d / "camera_matrix.csv").write_text("50,0,5\n0,50,40\n0,0,1\n"), "principal point lies far", None
+    ),
     "wrong field count": (lambda d: _odometry_row(d / "odometry.csv", 3, "1.0, 1, 0, 0"), "expected 9 fields, got 4", 3),
     "nan in pose": (lambda d: _odometry_row(d / "odometry.csv", 2, "10.0, 0, nan, 1.5, 0, 0, 0, 0, 1"), "not finite", 2),
     "text in pose": (lambda d: _odometry_row(d / "odometry.csv", 4, "10.1, 2, abc, 1.5, 0, 0, 0, 0, 1"), "not a number", 4),

@@ -43,6 +43,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
             f"  {s.env}/{s.scenario:<5} {s.frames:5d} frames  rgb {s.rgb_size[0]}x{s.rgb_size[1]}  {depth:<16}"
             f" {s.duration_s:7.1f} s  {s.trajectory_length_m:6.1f} m  "
             f"{s.query_options or 'no'} options  {' '.join(extras)}"
+            + (f"  ({'; '.join(s.notes)})" if s.notes else "")
         )
     for t in summary.tasks:
         print(

@@ -6,7 +6,9 @@ depth float32 metres, or confidence uint8.
 
 from __future__ import annotations
 
+import io
 import threading
+from collections import OrderedDict
 from pathlib import Path
 
 import cv2
@@ -29,10 +31,13 @@ __all__ = [
 MM_PER_M = 1000.0
 
 
-def _open_strict(path: Path) -> Image.Image:
-    """Open and fully decode an image so truncation is detected here, not later."""
+def _open_strict(path: Path, data: bytes | None = None) -> Image.Image:
+    """Open and fully decode an image so truncation is detected here, not later.
+
+    ``data``, when given, is the file's content (a member of a zip archive named ``path``).
+    """
     try:
-        with Image.open(path) as im:
+        with Image.open(path if data is None else io.BytesIO(data)) as im:
             im.load()
             return im.copy()
     except FileNotFoundError as exc:
@@ -41,10 +46,10 @@ def _open_strict(path: Path) -> Image.Image:
         raise DataError(f"cannot decode image ({exc}); the file is corrupt or truncated", path=path) from exc
 
 
-def read_rgb(path: str | Path) -> np.ndarray:
-    """Read an image file as (H, W, 3) uint8 RGB (grey and RGBA are converted)."""
+def read_rgb(path: str | Path, *, data: bytes | None = None) -> np.ndarray:
+    """Read an image file (or its ``data``) as (H, W, 3) uint8 RGB (grey and RGBA are converted)."""
     path = Path(path)
-    im = _open_strict(path)
+    im = _open_strict(path, data)
     if im.mode != "RGB":
         if im.mode not in ("L", "RGBA", "P", "LA", "RGBX"):
             raise DataError(f"expected an 8-bit colour image, got PIL mode {im.mode}", path=path)
@@ -61,17 +66,19 @@ def write_rgb(path: str | Path, rgb: np.ndarray) -> None:
         raise DataError("could not write image", path=path)
 
 
-def read_depth(path: str | Path, *, depth_scale: float = 1.0 / MM_PER_M) -> np.ndarray:
+def read_depth(path: str | Path, *, depth_scale: float = 1.0 / MM_PER_M, data: bytes | None = None) -> np.ndarray:
     """Read a depth image (16-bit PNG or ``.npy``) as (h, w) float32 metres, 0 = invalid.
 
     Args:
         path: ``.png`` (uint16) or ``.npy`` (any numeric 2D array).
         depth_scale: metres per stored unit; the SiGNgapore layout stores millimetres.
+        data: the file's content, when it is read from elsewhere (a zip archive); ``path``
+            then only names it.
     """
     path = Path(path)
     if path.suffix == ".npy":
         try:
-            raw = np.load(path, allow_pickle=False)
+            raw = np.load(path if data is None else io.BytesIO(data), allow_pickle=False)
         except FileNotFoundError as exc:
             raise DataError("file not found", path=path) from exc
         except (ValueError, OSError, EOFError) as exc:
@@ -79,7 +86,7 @@ def read_depth(path: str | Path, *, depth_scale: float = 1.0 / MM_PER_M) -> np.n
         if not np.issubdtype(raw.dtype, np.number):
             raise DataError(f"depth array must be numeric, got {raw.dtype}", path=path)
     else:
-        im = _open_strict(path)
+        im = _open_strict(path, data)
         if im.mode not in ("I;16", "I;16B", "I", "L"):
             raise DataError(f"depth PNG must be 16-bit greyscale, got PIL mode {im.mode}", path=path)
         raw = np.asarray(im)
@@ -108,10 +115,10 @@ def write_depth(path: str | Path, depth_m: np.ndarray) -> None:
         raise DataError("could not write depth image", path=path)
 
 
-def read_confidence(path: str | Path) -> np.ndarray:
-    """Read a confidence PNG as (h, w) uint8 in 0..2."""
+def read_confidence(path: str | Path, *, data: bytes | None = None) -> np.ndarray:
+    """Read a confidence PNG (or its ``data``) as (h, w) uint8 in 0..2."""
     path = Path(path)
-    im = _open_strict(path)
+    im = _open_strict(path, data)
     if im.mode != "L":
         raise DataError(f"confidence PNG must be 8-bit greyscale, got PIL mode {im.mode}", path=path)
     conf = np.asarray(im, dtype=np.uint8).copy()
@@ -130,48 +137,82 @@ def write_confidence(path: str | Path, confidence: np.ndarray) -> None:
 
 
 class VideoReader:
-    """Random access to the frames of ``rgb.mp4``, decoding sequentially where possible.
+    """The frames of ``rgb.mp4`` by index, decoded in order and never by seeking.
 
-    Only the current frame is held in memory. Thread-safe (one lock around the decoder).
+    Seeking is not frame-exact on HEVC (the iPhone's codec): a seek can land on a neighbouring
+    picture, and RGB then drifts from depth and pose. Here frame ``i`` is always the ``i``-th
+    picture the decoder returns from the start of the file: reads ahead decode forward; a read
+    behind the decoder reopens the file and decodes from the start again (``restarts`` counts
+    it). The last ``cache_frames`` frames read are kept, so repeated and nearby reads are cheap.
+    Thread-safe (one lock around the decoder).
+
+    Attributes:
+        frame_count: frames the container says it holds (a read past the real end raises).
+        restarts: how often a read behind the decoder restarted it from the first frame.
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *, cache_frames: int = 8) -> None:
         self.path = Path(path)
         if not self.path.is_file():
             raise DataError("video file not found", path=self.path)
+        if cache_frames < 1:
+            raise DataError(f"cache_frames must be at least 1, got {cache_frames}", path=self.path)
+        self.cache_frames = cache_frames
         self._lock = threading.Lock()
-        self._cap = cv2.VideoCapture(str(self.path))
-        if not self._cap.isOpened():
-            raise DataError("cannot open video (corrupt or unsupported codec)", path=self.path)
+        self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
+        self.restarts = 0
+        self._open()
         self.frame_count = int(self._cap.get(cv2.CAP_PROP_FRAME_COUNT))
         self.width = int(self._cap.get(cv2.CAP_PROP_FRAME_WIDTH))
         self.height = int(self._cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+
+    def _open(self) -> None:
+        self._cap = cv2.VideoCapture(str(self.path))
+        if not self._cap.isOpened():
+            raise DataError("cannot open video (corrupt or unsupported codec)", path=self.path)
         self._next = 0
 
     def __len__(self) -> int:
         return self.frame_count
 
     def read(self, index: int) -> np.ndarray:
-        """Frame ``index`` as (H, W, 3) uint8 RGB."""
+        """Frame ``index`` as (H, W, 3) uint8 RGB (a copy the caller may change)."""
         if not 0 <= index < self.frame_count:
             raise DataError(f"frame {index} out of range 0..{self.frame_count - 1}", path=self.path)
         with self._lock:
-            if index != self._next:
-                self._cap.set(cv2.CAP_PROP_POS_FRAMES, index)
+            if index in self._cache:
+                self._cache.move_to_end(index)
+                return self._cache[index].copy()
+            if index < self._next:
+                self._cap.release()
+                self._open()
+                self.restarts += 1
+            while self._next < index:
+                if not self._cap.grab():
+                    raise DataError(
+                        f"the video ends after {self._next} frames, but its header says {self.frame_count}", path=self.path
+                    )
+                self._next += 1
             ok, bgr = self._cap.read()
-            self._next = index + 1
-        if not ok or bgr is None:
-            raise DataError(f"cannot decode video frame {index}", path=self.path)
-        return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+            self._next += 1
+            if not ok or bgr is None:
+                raise DataError(
+                    f"cannot decode video frame {index} (header says {self.frame_count} frames)", path=self.path
+                )
+            rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+            self._cache[index] = rgb
+            while len(self._cache) > self.cache_frames:
+                self._cache.popitem(last=False)
+            return rgb.copy()
 
     def close(self) -> None:
         self._cap.release()
 
     def __getstate__(self) -> dict[str, object]:
-        return {"path": self.path}
+        return {"path": self.path, "cache_frames": self.cache_frames}
 
     def __setstate__(self, state: dict[str, object]) -> None:
-        self.__init__(state["path"])  # type: ignore[misc]
+        self.__init__(state["path"], cache_frames=state.get("cache_frames", 8))  # type: ignore[misc]
 
 
 def write_video(path: str | Path, frames: list[np.ndarray], *, fps: float = 30.0) -> None:

@@ -26,6 +26,32 @@ class ScenarioSummary:
     duration_s: float
     trajectory_length_m: float
     query_options: int
+    rgb_source: str = "images"
+    """``images`` or ``rgb.mp4``."""
+    depth_source: str | None = None
+    """``depth`` (folder), ``depth.zip`` or None."""
+    missing_depth: int = 0
+    """Frames kept without depth (no depth file)."""
+    dropped_frames: int = 0
+    """Poses left out for want of a picture (a video one frame short, a missing image)."""
+    intrinsics_scale: float = 1.0
+    """Factor the stored camera matrix was scaled by to fit the frames."""
+
+    @property
+    def notes(self) -> list[str]:
+        """What the reader adapted, in words (empty when the scenario is in the plain layout)."""
+        out = []
+        if self.rgb_source != "images":
+            out.append(f"rgb from {self.rgb_source}")
+        if self.depth_source not in (None, "depth"):
+            out.append(f"depth from {self.depth_source}")
+        if self.dropped_frames:
+            out.append(f"{self.dropped_frames} pose(s) without picture dropped")
+        if self.missing_depth:
+            out.append(f"{self.missing_depth} frame(s) without depth")
+        if self.intrinsics_scale != 1.0:
+            out.append(f"intrinsics scaled x{self.intrinsics_scale:g}")
+        return out
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -92,12 +118,17 @@ def summarize(
                     frames=len(sc),
                     rgb_size=(sc.intrinsics.width, sc.intrinsics.height),
                     depth_size=sc.depth_size,
-                    has_confidence=(scenario_path / "confidence").is_dir(),
+                    has_confidence=sc.has_confidence,
                     has_imu=sc.imu is not None,
                     has_annotations=sc.annotations_dir is not None,
                     duration_s=round(sc.duration_s, 3),
                     trajectory_length_m=round(sc.trajectory_length_m, 3),
                     query_options=0 if sc.query is None else len(sc.query.options),
+                    rgb_source=sc.rgb_source,
+                    depth_source=sc.depth_source,
+                    missing_depth=len(sc.missing_depth),
+                    dropped_frames=len(sc.dropped_frames),
+                    intrinsics_scale=sc.intrinsics_scale,
                 )
             )
             sc.close()

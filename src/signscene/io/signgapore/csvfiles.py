@@ -15,12 +15,22 @@ import numpy as np
 
 from signscene.errors import DataError
 from signscene.geometry import OPENGL_FROM_OPENCV, ZUP_FROM_YUP, pose_from_quaternion
-from signscene.io.signgapore.layout import IMU_HEADER, ODOMETRY_HEADER, CameraConvention, ImuData
+from signscene.io.signgapore.layout import (
+    IMU_APP_HEADER,
+    IMU_HEADER,
+    ODOMETRY_HEADER,
+    ODOMETRY_LAYOUTS,
+    CameraConvention,
+    ImuData,
+)
 
 __all__ = ["Odometry", "read_camera_matrix", "read_imu", "read_odometry"]
 
 
-def _read_csv_rows(path: Path, expected: list[str], *, what: str) -> list[tuple[int, list[str]]]:
+def _read_csv_rows(
+    path: Path, layouts: Sequence[Sequence[str]], *, what: str
+) -> tuple[list[str], list[tuple[int, list[str]]]]:
+    """The header (one of ``layouts``, matched by its column count and names) and the data rows."""
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError as exc:
@@ -28,23 +38,37 @@ def _read_csv_rows(path: Path, expected: list[str], *, what: str) -> list[tuple[
     except UnicodeDecodeError as exc:
         raise DataError(f"not UTF-8 text ({exc})", path=path) from exc
     rows = list(csv.reader(text.splitlines()))
+    spellings = " or ".join(", ".join(layout) for layout in layouts)
     if not rows:
-        raise DataError(f"empty file; expected a header row {', '.join(expected)}", path=path)
+        raise DataError(f"empty file; expected a header row {spellings}", path=path)
     header = [h.strip() for h in rows[0]]
-    if len(header) != len(expected) or any(_is_number(h) for h in header):
+    by_count = {len(layout): list(layout) for layout in layouts}
+    if len(header) not in by_count or any(_is_number(h) for h in header):
         raise DataError(
-            f"expected a {what} header row with {len(expected)} columns ({', '.join(expected)}), got {rows[0]}",
+            f"expected a {what} header row with {' or '.join(str(n) for n in sorted(by_count))} columns "
+            f"({spellings}), got {rows[0]}",
             path=path,
             line=1,
+        )
+    candidates = [list(layout) for layout in layouts if len(layout) == len(header)]
+    names = [h.lower() for h in header]
+    if not any(names == layout for layout in candidates):
+        expected = candidates[0]
+        column = next(i for i, (a, b) in enumerate(zip(names, expected, strict=True)) if a != b)
+        raise DataError(
+            f"column {column + 1} is {header[column]!r}, expected {expected[column]!r} (header {spellings})",
+            path=path,
+            line=1,
+            field=header[column],
         )
     out = []
     for lineno, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):
             continue
-        if len(row) != len(expected):
-            raise DataError(f"expected {len(expected)} fields, got {len(row)}", path=path, line=lineno)
+        if len(row) != len(header):
+            raise DataError(f"expected {len(header)} fields, got {len(row)}", path=path, line=lineno)
         out.append((lineno, row))
-    return out
+    return header, out
 
 
 def _is_number(text: str) -> bool:
@@ -78,6 +102,8 @@ class Odometry:
         world_from_camera: (N, 4, 4) float64, z-up world, OpenCV camera axes.
         all_frame_ids: (M,) int64 frame numbers of every row, skipped ones included.
         skipped: ``(line, frame, reason)`` of rows skipped with ``bad_poses="skip"``.
+        intrinsics: (N, 4) float64 ``fx, fy, cx, cy`` in pixels per valid row, from the 13- or
+            15-column layout of newer Stray Scanner versions; None for the 9-column layout.
     """
 
     timestamps: np.ndarray
@@ -85,6 +111,7 @@ class Odometry:
     world_from_camera: np.ndarray
     all_frame_ids: np.ndarray
     skipped: tuple[tuple[int, int, str], ...]
+    intrinsics: np.ndarray | None = None
 
 
 def read_odometry(
@@ -93,7 +120,12 @@ def read_odometry(
     camera_convention: CameraConvention | str = CameraConvention.OPENCV,
     bad_poses: str = "raise",
 ) -> Odometry:
-    """Read ``odometry.csv``.
+    """Read ``odometry.csv``: 9 columns (poses) or 13 / 15 (poses and per-frame intrinsics).
+
+    The header is ``timestamp, frame, x, y, z, qx, qy, qz, qw`` (spaces after the commas are
+    allowed, as the app writes them), optionally followed by ``fx, fy, cx, cy`` and
+    ``distortion_center_x, distortion_center_y`` (read, then ignored; they may be empty). Frame
+    numbers may be zero-padded (``000005``).
 
     Args:
         path: the file.
@@ -109,7 +141,9 @@ def read_odometry(
         raise DataError(f"bad_poses must be 'raise' or 'skip', got {bad_poses!r}")
     path = Path(path)
     convention = CameraConvention(camera_convention)
-    rows = _read_csv_rows(path, ODOMETRY_HEADER, what="odometry")
+    header, rows = _read_csv_rows(path, list(ODOMETRY_LAYOUTS.values()), what="odometry")
+    has_intrinsics = len(header) > len(ODOMETRY_HEADER)
+    intrinsics: list[list[float]] = []
     if not rows:
         raise DataError("no poses (only a header row)", path=path)
     timestamps: list[float] = []
@@ -129,7 +163,7 @@ def read_odometry(
             raise DataError(f"frame numbers must increase, got {int(frame)} after {all_ids[-1]}", path=path, line=lineno, field="frame")
         all_ids.append(int(frame))
         try:
-            t, _, x, y, z, qx, qy, qz, qw = _parse_floats(path, lineno, row, ODOMETRY_HEADER)
+            t, _, x, y, z, qx, qy, qz, qw = _parse_floats(path, lineno, row[:9], ODOMETRY_HEADER)
             q = np.array([qx, qy, qz, qw])
             if np.linalg.norm(q) < 1e-6:
                 raise DataError("zero quaternion", path=path, line=lineno, field="qx/qy/qz/qw")
@@ -145,6 +179,11 @@ def read_odometry(
                 raise
             skipped.append((lineno, int(frame), exc.message))
             continue
+        if has_intrinsics:
+            fx, fy, cx, cy = _parse_floats(path, lineno, row[9:13], header[9:13])
+            if fx <= 0 or fy <= 0:
+                raise DataError(f"focal lengths must be positive, got fx={fx}, fy={fy}", path=path, line=lineno, field="fx/fy")
+            intrinsics.append([fx, fy, cx, cy])
         timestamps.append(t)
         frame_ids.append(int(frame))
         world_yup_from_camera = pose_from_quaternion(np.array([x, y, z]), q)
@@ -159,13 +198,18 @@ def read_odometry(
         world_from_camera=np.stack(poses),
         all_frame_ids=np.array(all_ids, dtype=np.int64),
         skipped=tuple(skipped),
+        intrinsics=np.array(intrinsics, dtype=np.float64) if has_intrinsics else None,
     )
 
 
 def read_imu(path: str | Path) -> ImuData:
-    """Read ``imu.csv`` (timestamp, 3 accelerations, 3 angular rates)."""
+    """Read ``imu.csv`` (timestamp, 3 accelerations, 3 angular rates).
+
+    Either header spelling is read: ``timestamp, ax, ay, az, gx, gy, gz`` (ours) or
+    ``timestamp, a_x, a_y, a_z, alpha_x, alpha_y, alpha_z`` (the app's).
+    """
     path = Path(path)
-    rows = _read_csv_rows(path, IMU_HEADER, what="imu")
+    _, rows = _read_csv_rows(path, [IMU_HEADER, IMU_APP_HEADER], what="imu")
     values = np.array([_parse_floats(path, lineno, row, IMU_HEADER) for lineno, row in rows]).reshape(-1, 7)
     return ImuData(timestamps=values[:, 0].copy(), accel=values[:, 1:4].copy(), gyro=values[:, 4:7].copy())
 

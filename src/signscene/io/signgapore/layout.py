@@ -10,15 +10,31 @@ import numpy as np
 __all__ = [
     "DEPTH_SUFFIXES",
     "IMAGE_SUFFIXES",
+    "IMU_APP_HEADER",
     "IMU_HEADER",
+    "ODOMETRY_DISTORTION",
     "ODOMETRY_HEADER",
+    "ODOMETRY_INTRINSICS",
+    "ODOMETRY_LAYOUTS",
     "CameraConvention",
     "GravityCheck",
     "ImuData",
 ]
 
 ODOMETRY_HEADER = ["timestamp", "frame", "x", "y", "z", "qx", "qy", "qz", "qw"]
+ODOMETRY_INTRINSICS = ["fx", "fy", "cx", "cy"]
+"""Per-frame intrinsics columns that newer Stray Scanner versions append to ``odometry.csv``."""
+ODOMETRY_DISTORTION = ["distortion_center_x", "distortion_center_y"]
+"""Columns after the intrinsics (may be empty; not used)."""
+ODOMETRY_LAYOUTS = {
+    9: ODOMETRY_HEADER,
+    13: ODOMETRY_HEADER + ODOMETRY_INTRINSICS,
+    15: ODOMETRY_HEADER + ODOMETRY_INTRINSICS + ODOMETRY_DISTORTION,
+}
+"""The ``odometry.csv`` columns by their count: 9 (poses), 13 or 15 (with per-frame intrinsics)."""
 IMU_HEADER = ["timestamp", "ax", "ay", "az", "gx", "gy", "gz"]
+IMU_APP_HEADER = ["timestamp", "a_x", "a_y", "a_z", "alpha_x", "alpha_y", "alpha_z"]
+"""The Stray Scanner app's spelling of the same ``imu.csv`` columns."""
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
 DEPTH_SUFFIXES = (".png", ".npy")
 

@@ -13,7 +13,9 @@ from signscene.io import images as imio
 from signscene.io.query import Query, read_query
 from signscene.io.sequence import FrameSequence
 from signscene.io.signgapore.csvfiles import read_camera_matrix, read_imu, read_odometry
+from signscene.io.signgapore.intrinsics import fit_intrinsics
 from signscene.io.signgapore.layout import DEPTH_SUFFIXES, IMAGE_SUFFIXES, CameraConvention, GravityCheck
+from signscene.io.signgapore.sources import FrameFiles
 from signscene.types import Frame, Intrinsics
 
 __all__ = ["Scenario", "open_scenario"]
@@ -21,29 +23,28 @@ __all__ = ["Scenario", "open_scenario"]
 log = logging.getLogger(__package__)  # warnings name the package, signscene.io.signgapore
 
 
-def _frame_files(
-    folder: Path, suffixes: tuple[str, ...], frame_ids: np.ndarray, *, what: str, all_frame_ids: np.ndarray
-) -> list[Path]:
-    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in suffixes and p.stem.isdigit())
-    if not files:
-        raise DataError(f"no {what} files ({', '.join(suffixes)}) found", path=folder)
-    if len(files) != len(all_frame_ids):
-        raise DataError(
-            f"{len(files)} {what} files but odometry.csv has {len(all_frame_ids)} poses; every frame needs one",
-            path=folder,
-        )
-    by_id = {int(p.stem): p for p in files}
-    missing = [int(f) for f in frame_ids if int(f) not in by_id]
-    if missing:
-        raise DataError(f"no {what} file for frame(s) {missing[:5]}", path=folder)
-    return [by_id[int(f)] for f in frame_ids]
-
-
 class Scenario(FrameSequence):
     """One recorded (or simulated) scenario, read lazily: frames load on access.
 
     Use :func:`open_scenario`. Indexing is by position (``0 .. len - 1``); ``frame_ids`` maps a
     position to the recording's frame number (what ``query.json`` refers to).
+
+    Reads the layouts the app and the authors' release write: frames from ``images/`` or
+    ``rgb.mp4`` (decoded in order, never by seeking), depth and confidence from their folders
+    or from ``depth.zip`` / ``confidence.zip`` in place, 9- or 15-column ``odometry.csv``
+    (per-frame intrinsics). What does not line up is kept, counted and warned about rather
+    than refused: a video one frame shorter or longer than the poses (aligned from the first
+    frame), frames without a depth or confidence file (kept without them).
+
+    Attributes:
+        skipped_poses: rows of odometry.csv left out with ``bad_poses="skip"``: (line, frame, reason).
+        dropped_frames: ``(frame, reason)`` of poses left out because they have no picture
+            (the video is one frame shorter, or one image file is missing).
+        unused_video_frames: video frames beyond the last pose (0 or 1).
+        missing_depth: frame numbers kept without depth (no depth file for them).
+        missing_confidence: frame numbers with depth but no confidence file.
+        intrinsics_scale: the factor the stored camera matrix was scaled by to fit the frames
+            (1.0 when it already fit; see :func:`~signscene.io.signgapore.intrinsics.fit_intrinsics`).
     """
 
     missing_frame_message = "no frame {frame_id} in this scenario"
@@ -65,43 +66,58 @@ class Scenario(FrameSequence):
         self.timestamps = odometry.timestamps
         self.frame_ids = odometry.frame_ids
         self.world_from_camera = odometry.world_from_camera
+        self._frame_k = odometry.intrinsics
         self._all_frame_ids = odometry.all_frame_ids
         self.skipped_poses = odometry.skipped
-        """Rows of odometry.csv left out with ``bad_poses="skip"``: (line, frame, reason)."""
-        self._index_frames()
+        self.dropped_frames: tuple[tuple[int, str], ...] = ()
+        self.unused_video_frames = 0
         self._video: imio.VideoReader | None = None
-        self._rgb_files: list[Path] | None = None
+        self._rgb: FrameFiles | None = None
+        self._video_index: dict[int, int] = {}
         images = self.root / "images"
         video = self.root / "rgb.mp4"
         if images.is_dir():
-            self._rgb_files = _frame_files(
-                images, IMAGE_SUFFIXES, self.frame_ids, what="image", all_frame_ids=self._all_frame_ids
-            )
-            width, height = self._image_size(self._rgb_files[0])
+            self._rgb = FrameFiles.find(self.root, "images", IMAGE_SUFFIXES)
+            if self._rgb is None:
+                raise DataError(f"no image files ({', '.join(IMAGE_SUFFIXES)}) found", path=images)
+            missing = [int(f) for f in self.frame_ids if int(f) not in self._rgb]
+            if len(missing) > 1:
+                raise DataError(
+                    f"no image file for frame(s) {missing[:5]}{' ...' if len(missing) > 5 else ''} "
+                    f"({len(missing)} of {len(self.frame_ids)} poses); every pose but one needs its image",
+                    path=images,
+                )
+            self._drop_frames(missing, "no image file")
+            width, height = self._image_size(self._rgb.path_of(int(self.frame_ids[0])))
         elif video.is_file():
             self._video = imio.VideoReader(video)
-            if len(self._video) != len(self._all_frame_ids):
-                raise DataError(
-                    f"video has {len(self._video)} frames but odometry.csv has {len(self._all_frame_ids)} poses",
-                    path=video,
-                )
-            self._video_positions = [int(np.searchsorted(self._all_frame_ids, f)) for f in self.frame_ids]
+            self._align_video(video)
             width, height = self._video.width, self._video.height
         else:
             raise DataError("no images/ folder and no rgb.mp4", path=self.root)
-        self.intrinsics = Intrinsics.from_matrix(
-            read_camera_matrix(self.root / "camera_matrix.csv"), width=width, height=height
-        )
-        self._depth_files = self._optional_files("depth", DEPTH_SUFFIXES)
-        self._confidence_files = self._optional_files("confidence", (".png",))
-        if self._confidence_files is not None and self._depth_files is None:
-            raise DataError("confidence/ exists but depth/ does not", path=self.root / "confidence")
+        self._index_frames()
+        self._fit_intrinsics(width, height)
+        self._depth = FrameFiles.find(self.root, "depth", DEPTH_SUFFIXES)
+        self._confidence = FrameFiles.find(self.root, "confidence", (".png",))
+        if self._confidence is not None and self._depth is None:
+            raise DataError("confidence exists but depth does not (no depth/ folder or depth.zip)", path=self._confidence.location)
+        self.missing_depth: tuple[int, ...] = ()
+        self.missing_confidence: tuple[int, ...] = ()
         self.depth_size: tuple[int, int] | None = None
-        if self._depth_files is not None:
-            first = self._depth_files[0]
-            self.depth_size = (
-                tuple(reversed(np.load(first, mmap_mode="r").shape[:2])) if first.suffix == ".npy" else self._image_size(first)
-            )
+        if self._depth is not None:
+            self.missing_depth = tuple(int(f) for f in self.frame_ids if int(f) not in self._depth)
+            if len(self.missing_depth) == len(self.frame_ids):
+                raise DataError(
+                    f"no depth file matches a frame of odometry.csv (depth frames {self._depth.frame_ids[:3]}..., "
+                    f"poses {self.frame_ids[:3].tolist()}...)",
+                    path=self._depth.location,
+                )
+            if self._confidence is not None:
+                self.missing_confidence = tuple(
+                    int(f) for f in self.frame_ids if int(f) in self._depth and int(f) not in self._confidence
+                )
+            first = next(int(f) for f in self.frame_ids if int(f) in self._depth)
+            self.depth_size = self._read_depth(first).shape[::-1]
         self.imu = read_imu(self.root / "imu.csv") if (self.root / "imu.csv").exists() else None
         query_path = self.root / "VQA" / "query.json"
         self.query: Query | None = (
@@ -118,6 +134,61 @@ class Scenario(FrameSequence):
                         field=f"answers[{i}].{option.letter}.frame_id",
                     )
 
+    def _drop_frames(self, frame_ids: list[int], reason: str) -> None:
+        if not frame_ids:
+            return
+        keep = ~np.isin(self.frame_ids, frame_ids)
+        self.timestamps = self.timestamps[keep]
+        self.frame_ids = self.frame_ids[keep]
+        self.world_from_camera = self.world_from_camera[keep]
+        if self._frame_k is not None:
+            self._frame_k = self._frame_k[keep]
+        self.dropped_frames += tuple((int(f), reason) for f in frame_ids)
+        if not len(self.frame_ids):
+            raise DataError(f"no frame left: {reason} for every pose", path=self.root)
+
+    def _align_video(self, video: Path) -> None:
+        """Pair video frame i with pose row i, tolerating one frame more or fewer."""
+        assert self._video is not None
+        n_video, n_poses = len(self._video), len(self._all_frame_ids)
+        if abs(n_video - n_poses) > 1:
+            raise DataError(
+                f"video has {n_video} frames but odometry.csv has {n_poses} poses; at most one frame more or fewer "
+                "can be aligned",
+                path=video,
+            )
+        row = {int(f): i for i, f in enumerate(self._all_frame_ids)}
+        self._video_index = {int(f): row[int(f)] for f in self.frame_ids if row[int(f)] < n_video}
+        self.unused_video_frames = max(0, n_video - n_poses)
+        self._drop_frames([int(f) for f in self.frame_ids if int(f) not in self._video_index], "beyond the video's last frame")
+
+    def _fit_intrinsics(self, width: int, height: int) -> None:
+        path = self.root / "camera_matrix.csv"
+        if path.exists() or self._frame_k is None:
+            k = read_camera_matrix(path)
+        else:
+            path = self.root / "odometry.csv"
+            fx, fy, cx, cy = self._frame_k[0]
+            k = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+        fitted = fit_intrinsics(k, width=width, height=height, path=path)
+        self.intrinsics = fitted.intrinsics
+        self.intrinsics_scale = fitted.scale
+        self.intrinsics_source_size = fitted.source_size
+        """``(width, height)`` the stored camera matrix belongs to."""
+        if self._frame_k is not None:
+            # Per-frame intrinsics share the stored matrix's resolution.
+            self._frame_intrinsics = [
+                Intrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=fitted.source_size[0], height=fitted.source_size[1]).scaled(
+                    width, height
+                )
+                for fx, fy, cx, cy in self._frame_k
+            ]
+
+    def _read_depth(self, frame_id: int) -> np.ndarray:
+        assert self._depth is not None
+        file = self._depth.get(frame_id)
+        return imio.read_depth(file.path, depth_scale=self.depth_scale, data=file.data)
+
     @staticmethod
     def _image_size(path: Path) -> tuple[int, int]:
         try:
@@ -125,12 +196,6 @@ class Scenario(FrameSequence):
                 return im.size
         except (OSError, SyntaxError, ValueError) as exc:
             raise DataError(f"cannot read image header ({exc})", path=path) from exc
-
-    def _optional_files(self, name: str, suffixes: tuple[str, ...]) -> list[Path] | None:
-        folder = self.root / name
-        if not folder.is_dir():
-            return None
-        return _frame_files(folder, suffixes, self.frame_ids, what=name, all_frame_ids=self._all_frame_ids)
 
     @property
     def name(self) -> str:
@@ -143,7 +208,21 @@ class Scenario(FrameSequence):
 
     @property
     def has_depth(self) -> bool:
-        return self._depth_files is not None
+        return self._depth is not None
+
+    @property
+    def has_confidence(self) -> bool:
+        return self._confidence is not None
+
+    @property
+    def rgb_source(self) -> str:
+        """Where the pictures come from: ``images`` or ``rgb.mp4``."""
+        return "images" if self._rgb is not None else "rgb.mp4"
+
+    @property
+    def depth_source(self) -> str | None:
+        """Where depth comes from: ``depth`` (the folder), ``depth.zip``, or None."""
+        return None if self._depth is None else self._depth.location.name
 
     @property
     def annotations_dir(self) -> Path | None:
@@ -160,13 +239,15 @@ class Scenario(FrameSequence):
         return float(np.linalg.norm(np.diff(positions, axis=0), axis=1).sum())
 
     def _load(self, i: int) -> Frame:
-        if self._rgb_files is not None:
-            source = self._rgb_files[i]
-            rgb = imio.read_rgb(source)
+        frame_id = int(self.frame_ids[i])
+        if self._rgb is not None:
+            file = self._rgb.get(frame_id)
+            source = file.path
+            rgb = imio.read_rgb(file.path, data=file.data)
         else:
             assert self._video is not None
             source = self._video.path
-            rgb = self._video.read(self._video_positions[i])
+            rgb = self._video.read(self._video_index[frame_id])
         if rgb.shape[:2] != (self.intrinsics.height, self.intrinsics.width):
             raise DataError(
                 f"image is {rgb.shape[1]}x{rgb.shape[0]}, other frames are "
@@ -174,22 +255,26 @@ class Scenario(FrameSequence):
                 path=source,
             )
         depth = confidence = None
-        if self._depth_files is not None:
-            depth = imio.read_depth(self._depth_files[i], depth_scale=self.depth_scale)
+        if self._depth is not None and frame_id in self._depth:
+            depth = self._read_depth(frame_id)
             if self.depth_size is not None and depth.shape[::-1] != self.depth_size:
-                raise DataError(f"depth is {depth.shape[1]}x{depth.shape[0]}, expected {self.depth_size[0]}x{self.depth_size[1]}", path=self._depth_files[i])
-        if self._confidence_files is not None:
-            confidence = imio.read_confidence(self._confidence_files[i])
-            if depth is not None and confidence.shape != depth.shape:
                 raise DataError(
-                    f"confidence is {confidence.shape[1]}x{confidence.shape[0]} but depth is {depth.shape[1]}x{depth.shape[0]}",
-                    path=self._confidence_files[i],
+                    f"depth is {depth.shape[1]}x{depth.shape[0]}, expected {self.depth_size[0]}x{self.depth_size[1]}",
+                    path=self._depth.path_of(frame_id),
                 )
+            if self._confidence is not None and frame_id in self._confidence:
+                file = self._confidence.get(frame_id)
+                confidence = imio.read_confidence(file.path, data=file.data)
+                if confidence.shape != depth.shape:
+                    raise DataError(
+                        f"confidence is {confidence.shape[1]}x{confidence.shape[0]} but depth is {depth.shape[1]}x{depth.shape[0]}",
+                        path=file.path,
+                    )
         return Frame(
-            index=int(self.frame_ids[i]),
+            index=frame_id,
             timestamp=float(self.timestamps[i]),
             rgb=rgb,
-            intrinsics=self.intrinsics,
+            intrinsics=self.intrinsics if self._frame_k is None else self._frame_intrinsics[i],
             world_from_camera=self.world_from_camera[i].copy(),
             depth=depth,
             confidence=confidence,
@@ -204,11 +289,13 @@ class Scenario(FrameSequence):
         """
         from signscene.geometry import backproject_depth, transform_points
 
-        if self._depth_files is None:
+        if self._depth is None:
             return GravityCheck(ok=True, floor_offset_m=float("nan"), frames_used=0)
+        with_depth = [i for i, f in enumerate(self.frame_ids) if int(f) in self._depth]
         offsets: list[float] = []
-        for i in np.linspace(0, len(self) - 1, num=min(samples, len(self))).round().astype(int):
-            depth = imio.read_depth(self._depth_files[i], depth_scale=self.depth_scale)
+        for j in np.linspace(0, len(with_depth) - 1, num=min(samples, len(with_depth))).round().astype(int):
+            i = with_depth[j]
+            depth = self._read_depth(int(self.frame_ids[i]))
             h, w = depth.shape
             k = self.intrinsics.scaled(w, h)
             mask = np.zeros_like(depth, dtype=bool)
@@ -226,6 +313,9 @@ class Scenario(FrameSequence):
     def close(self) -> None:
         if self._video is not None:
             self._video.close()
+        for files in (self._rgb, self._depth, self._confidence):
+            if files is not None:
+                files.close()
 
 
 def open_scenario(
@@ -251,6 +341,21 @@ def open_scenario(
     scenario = Scenario(root, camera_convention=camera_convention, bad_poses=bad_poses)
     if scenario.skipped_poses:
         log.warning("%s: skipped %d frame(s) with invalid poses", scenario.root, len(scenario.skipped_poses))
+    for count, what in (
+        (len(scenario.dropped_frames), "pose(s) without a picture left out ("
+         + ", ".join(sorted({reason for _, reason in scenario.dropped_frames})) + ")"),
+        (scenario.unused_video_frames, "video frame(s) after the last pose unused"),
+        (len(scenario.missing_depth), "frame(s) without a depth file kept without depth"),
+        (len(scenario.missing_confidence), "frame(s) without a confidence file kept without confidence"),
+    ):
+        if count:
+            log.warning("%s: %d %s", scenario.root, count, what)
+    if scenario.intrinsics_scale != 1.0:
+        w, h = scenario.intrinsics_source_size
+        log.warning(
+            "%s: the camera matrix belongs to %dx%d; scaled by %g to the %dx%d frames",
+            scenario.root, w, h, scenario.intrinsics_scale, scenario.intrinsics.width, scenario.intrinsics.height,
+        )
     if check_gravity:
         check = scenario.check_gravity()
         if not check.ok:

@@ -1,0 +1,117 @@
+"""Our own writer of scenarios in the forms the Stray Scanner app and the authors' release publish them.
+
+From a scenario in our plain layout (``images/``, ``depth/``, ``confidence/``) it writes a copy
+with ``rgb.mp4`` and no ``images/``, ``depth.zip`` / ``confidence.zip`` and no folders, the app's
+CSV spellings (``%06d`` frame numbers, ``a_x``/``alpha_x`` IMU columns) and optionally the
+15-column ``odometry.csv`` with per-frame intrinsics. Import as ``published`` in tests.
+"""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from signscene.io.images import read_rgb, write_video
+
+APP_IMU_HEADER = "timestamp, a_x, a_y, a_z, alpha_x, alpha_y, alpha_z"
+APP_ODOMETRY_15 = ("timestamp, frame, x, y, z, qx, qy, qz, qw, fx, fy, cx, cy, distortion_center_x, "
+                   "distortion_center_y")
+
+
+def write_lossless_video(path: Path, frames: list[np.ndarray], *, fps: float = 30.0) -> None:
+    """RGB frames to an H.264 RGB ``rgb.mp4`` at quantiser 0 (decodes to the same pixels)."""
+    import imageio_ffmpeg
+
+    h, w = frames[0].shape[:2]
+    command = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+               "-s", f"{w}x{h}", "-r", str(fps), "-i", "-", "-c:v", "libx264rgb", "-qp", "0", "-pix_fmt", "rgb24", str(path)]
+    subprocess.run(command, input=b"".join(np.ascontiguousarray(f).tobytes() for f in frames), check=True)
+
+
+def decode_in_order(path: Path) -> list[np.ndarray]:
+    """Every frame of a video, decoded once from the start (the reference a reader must match)."""
+    cap = cv2.VideoCapture(str(path))
+    frames = []
+    while True:
+        ok, bgr = cap.read()
+        if not ok:
+            break
+        frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+    cap.release()
+    return frames
+
+
+def _zip_folder(folder: Path, archive: Path, *, inner: bool) -> None:
+    with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for p in sorted(folder.iterdir()):
+            zf.write(p, f"{folder.name}/{p.name}" if inner else p.name)
+
+
+def write_published(
+    plain: Path,
+    out: Path,
+    *,
+    video: str = "lossless",
+    video_frames: int = 0,
+    odometry_columns: int = 9,
+) -> Path:
+    """Copy the scenario ``plain`` to ``out`` in the published form.
+
+    Args:
+        plain: a scenario in our layout.
+        out: the new scenario folder.
+        video: ``"lossless"`` (H.264 RGB, exact), ``"mp4v"`` (lossy MPEG-4 part 2) or ``"images"``
+            (keep ``images/``).
+        video_frames: frames to add (+1: the last one repeated) or leave out (-1: the last) of
+            the video, against the poses.
+        odometry_columns: 9, or 15 (with ``fx, fy, cx, cy`` from ``camera_matrix.csv`` and empty
+            distortion centres).
+    """
+    shutil.copytree(plain, out, ignore=shutil.ignore_patterns("images", "depth", "confidence", "odometry.csv", "imu.csv"))
+    if video == "images":
+        shutil.copytree(plain / "images", out / "images")
+    else:
+        frames = [read_rgb(p) for p in sorted((plain / "images").iterdir())]
+        if video_frames > 0:
+            frames += [frames[-1]] * video_frames
+        elif video_frames < 0:
+            frames = frames[:video_frames]
+        if video == "lossless":
+            write_lossless_video(out / "rgb.mp4", frames)
+        else:
+            write_video(out / "rgb.mp4", frames)
+    for name, inner in (("depth", True), ("confidence", False)):
+        if (plain / name).is_dir():
+            _zip_folder(plain / name, out / f"{name}.zip", inner=inner)
+    k = np.loadtxt(plain / "camera_matrix.csv", delimiter=",")
+    rows = list(csv.reader((plain / "odometry.csv").read_text().splitlines()))
+    lines = [APP_ODOMETRY_15 if odometry_columns == 15 else "timestamp, frame, x, y, z, qx, qy, qz, qw"]
+    for row in rows[1:]:
+        cells = [c.strip() for c in row]
+        cells[1] = f"{int(cells[1]):06d}"
+        if odometry_columns == 15:
+            cells += [repr(float(k[0, 0])), repr(float(k[1, 1])), repr(float(k[0, 2])), repr(float(k[1, 2])), "", ""]
+        lines.append(", ".join(cells))
+    (out / "odometry.csv").write_text("\n".join(lines) + "\n")
+    if (plain / "imu.csv").exists():
+        imu = (plain / "imu.csv").read_text().splitlines()
+        (out / "imu.csv").write_text("\n".join([APP_IMU_HEADER, *imu[1:]]) + "\n")
+    return out
+
+
+def write_published_dataset(plain_root: Path, out_root: Path, **options: object) -> Path:
+    """A whole dataset in the published form: every scenario through :func:`write_published`, tasks copied."""
+    for env in sorted(p for p in plain_root.iterdir() if p.is_dir()):
+        for child in sorted(p for p in env.iterdir() if p.is_dir()):
+            target = out_root / env.name / child.name
+            if child.name.startswith("S"):
+                write_published(child, target, **options)  # type: ignore[arg-type]
+            else:
+                shutil.copytree(child, target)
+    return out_root
