@@ -7,6 +7,7 @@ import shutil
 from pathlib import Path
 
 import networkx as nx
+import numpy as np
 import pytest
 
 from signscene.bench.methods import parse_oracle
@@ -267,14 +268,54 @@ def test_harness_selection_skips_1b(tmp_path: Path) -> None:
     assert both.skipped == ("Emall",)
 
 
-def test_restated_harness_and_bench_give_the_same_task_outcomes(dataset: Path, tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def plain_run(dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("plain_run")
+    run_benchmark(dataset, out, BenchConfig(**FAST))
+    return out
+
+
+def _tasks(run: Path) -> dict[str, dict]:
+    return {r["key"]: r for r in map(json.loads, (run / "tasks.jsonl").read_text().splitlines())}
+
+
+def test_restated_harness_and_bench_give_the_same_task_outcomes(dataset: Path, plain_run: Path) -> None:
     import harness
     from signscene.bench.tasks import SignSceneAgent
 
-    config = BenchConfig(**FAST)
-    summary = run_benchmark(dataset, tmp_path / "run", config)
-    ours = {r["key"]: r for r in map(json.loads, (tmp_path / "run" / "tasks.jsonl").read_text().splitlines())}
+    ours = _tasks(plain_run)
+    summary = json.loads((plain_run / "summary.json").read_text())
     assert ours and summary["tasks"]["rules"].startswith("SiGNgapore TaskEngine rules")
-    assert "Rules: SiGNgapore TaskEngine rules" in (tmp_path / "run" / "report.md").read_text()
-    agent = SignSceneAgent(config, scenes_dir=tmp_path / "run" / "scenes")  # the scenes the run built
+    assert "Rules: SiGNgapore TaskEngine rules" in (plain_run / "report.md").read_text()
+    agent = SignSceneAgent(BenchConfig(**FAST), scenes_dir=plain_run / "scenes")  # the scenes the run built
     assert harness.run_all(str(dataset), agent) == {key: r["steps"] for key, r in ours.items()}
+
+
+def test_published_form_gives_the_same_signs_answers_and_tasks(dataset: Path, plain_run: Path, tmp_path: Path) -> None:
+    """The dataset as the app and the authors publish it: rgb.mp4 (lossless), depth.zip, the app's CSV spellings."""
+    import harness
+    from published import write_published_dataset
+    from signscene.bench.tasks import SignSceneAgent
+    from signscene.scene import SignScene
+
+    copy = write_published_dataset(dataset, tmp_path / "published", odometry_columns=15)
+    assert not (copy / "E1" / "S1" / "images").exists() and (copy / "E1" / "S1" / "depth.zip").exists()
+    run = tmp_path / "run"
+    run_benchmark(copy, run, BenchConfig(**FAST))
+    for path in sorted((plain_run / "scenes").iterdir()):
+        a, b = SignScene.load(path), SignScene.load(run / "scenes" / path.name)
+        assert len(a.signs) == len(b.signs) and a.signs
+        for sa, sb in zip(a.signs, b.signs, strict=True):
+            np.testing.assert_allclose(sa.position, sb.position, atol=1e-6)
+            assert sa.cues == sb.cues
+    answers = {k: (r["answer"], r["correct"]) for k, r in _records(plain_run).items()}
+    assert {k: (r["answer"], r["correct"]) for k, r in _records(run).items()} == answers
+    tasks = _tasks(run)
+    assert {k: (r["steps"], r["actions"]) for k, r in tasks.items()} == {
+        k: (r["steps"], r["actions"]) for k, r in _tasks(plain_run).items()}
+    agent = SignSceneAgent(BenchConfig(**FAST), scenes_dir=run / "scenes")
+    assert harness.run_all(str(copy), agent) == {key: r["steps"] for key, r in tasks.items()}
+
+
+def _records(run: Path) -> dict[str, dict]:
+    return {r["key"]: r for r in map(json.loads, (run / "queries.jsonl").read_text().splitlines())}
