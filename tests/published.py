@@ -115,3 +115,31 @@ def write_published_dataset(plain_root: Path, out_root: Path, **options: object)
             else:
                 shutil.copytree(child, target)
     return out_root
+
+
+def write_sideways(plain: Path, out: Path, *, turns: int = 3) -> Path:
+    """``plain`` as a phone held on its side records it: every picture, depth and confidence image
+    turned ``turns`` counter-clockwise quarter turns (3: the world appears turned clockwise), with
+    the intrinsics, poses and query points of the turned sensor. IMU and annotations are copied."""
+    from dataclasses import replace
+
+    from signscene.io import Query, ScenarioWriter, open_scenario
+    from signscene.io.signgapore.upright import turn_image, turn_intrinsics, turn_point, turn_pose
+
+    sc = open_scenario(plain)
+    k = turn_intrinsics(sc.intrinsics, turns)
+    with ScenarioWriter(out, intrinsics=k) as writer:
+        for f in sc.frames():
+            writer.write_frame(replace(
+                f, rgb=turn_image(f.rgb, turns), intrinsics=k, world_from_camera=turn_pose(f.world_from_camera, turns),
+                depth=None if f.depth is None else turn_image(f.depth, turns),
+                confidence=None if f.confidence is None else turn_image(f.confidence, turns),
+            ))
+        if sc.query is not None:
+            w, h = sc.intrinsics.width, sc.intrinsics.height
+            writer.write_query(Query(options=tuple(
+                replace(o, point_uv=turn_point(o.point_uv, w, h, turns)) for o in sc.query.options)))
+    for name in ("imu.csv",):
+        if (plain / name).exists():
+            shutil.copy(plain / name, out / name)
+    return out

@@ -206,3 +206,56 @@ def test_info_says_what_the_reader_adapted(plain: Path, tmp_path: Path, capsys: 
     )
     (plain_summary,) = summarize(plain).scenarios
     assert plain_summary.notes == []
+
+
+# --- recordings held on the side -------------------------------------------------------------
+
+def test_turning_keeps_every_pixel_on_its_ray() -> None:
+    from signscene.geometry import invert, project_points, transform_points
+    from signscene.io.signgapore.upright import turn_image, turn_intrinsics, turn_point, turn_pose
+    from scenes import level_camera_pose
+    from signscene.types import Intrinsics
+
+    k = Intrinsics(fx=50.0, fy=55.0, cx=30.0, cy=20.0, width=64, height=48)
+    pose = level_camera_pose(1.0, 2.0, 1.5, 0.4)
+    world = transform_points(pose, np.random.default_rng(0).uniform([-2, -2, 2], [2, 2, 6], size=(20, 3)))
+    uv, _ = project_points(transform_points(invert(pose), world), k)
+    image = np.arange(48 * 64).reshape(48, 64)
+    for turns in range(4):
+        kt, pt = turn_intrinsics(k, turns), turn_pose(pose, turns)
+        uvt, _ = project_points(transform_points(invert(pt), world), kt)
+        expected = np.array([turn_point(tuple(p), 64, 48, turns) for p in uv])
+        np.testing.assert_allclose(uvt, expected, atol=1e-9)
+        turned = turn_image(image, turns)
+        assert turned.shape == ((48, 64) if turns % 2 == 0 else (64, 48))
+        u, v = turn_point((5.0, 7.0), 64, 48, turns)
+        assert turned[int(v), int(u)] == image[7, 5]
+
+
+@pytest.mark.parametrize("turns", [1, 3])
+def test_sideways_recording_reads_upright(plain: Path, tmp_path: Path, turns: int) -> None:
+    from published import write_sideways
+
+    sideways = write_sideways(plain, tmp_path / "sideways" / "S1", turns=turns)
+    assert open_scenario(sideways, upright=False, check_gravity=False)[0].rgb.shape == (64, 48, 3)
+    copy = write_published(sideways, tmp_path / "E1" / "S1")  # and in the published form
+    sc = open_scenario(copy, strict=True)  # the gravity check passes on the upright view
+    assert sc.turns == (4 - turns) % 4 and sc.check_gravity().ok
+    a = open_scenario(plain)
+    assert sc.intrinsics == a.intrinsics and sc.query == a.query and sc.depth_size == a.depth_size
+    for fa, fb in zip(a.frames(), sc.frames(), strict=True):
+        np.testing.assert_array_equal(fa.rgb, fb.rgb)
+        np.testing.assert_array_equal(fa.depth, fb.depth)
+        np.testing.assert_array_equal(fa.confidence, fb.confidence)
+        np.testing.assert_allclose(fa.world_from_camera, fb.world_from_camera, atol=1e-9)
+    for option in a.query.options:
+        np.testing.assert_allclose(lift_pixel(sc.frame_by_id(option.frame_id), option.point_uv),
+                                   lift_pixel(a.frame_by_id(option.frame_id), option.point_uv), atol=1e-9)
+
+
+def test_info_says_when_it_turned_the_frames(plain: Path, tmp_path: Path) -> None:
+    from published import write_sideways
+    from signscene.io.summary import summarize
+
+    (s,) = summarize(write_sideways(plain, tmp_path / "E1" / "S1")).scenarios
+    assert s.turned_deg == 90 and s.rgb_size == (64, 48) and "held on its side: turned 90 deg upright" in s.notes

@@ -36,6 +36,8 @@ class ScenarioSummary:
     """Poses left out for want of a picture (a video one frame short, a missing image)."""
     intrinsics_scale: float = 1.0
     """Factor the stored camera matrix was scaled by to fit the frames."""
+    turned_deg: int = 0
+    """Degrees (counter-clockwise) the frames of a recording held on its side were turned to be upright."""
 
     @property
     def notes(self) -> list[str]:
@@ -51,6 +53,8 @@ class ScenarioSummary:
             out.append(f"{self.missing_depth} frame(s) without depth")
         if self.intrinsics_scale != 1.0:
             out.append(f"intrinsics scaled x{self.intrinsics_scale:g}")
+        if self.turned_deg:
+            out.append(f"held on its side: turned {self.turned_deg} deg upright")
         return out
 
 
@@ -129,6 +133,7 @@ def summarize(
                     missing_depth=len(sc.missing_depth),
                     dropped_frames=len(sc.dropped_frames),
                     intrinsics_scale=sc.intrinsics_scale,
+                    turned_deg=90 * sc.turns,
                 )
             )
             sc.close()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,7 @@ from signscene.io.signgapore.csvfiles import read_camera_matrix, read_imu, read_
 from signscene.io.signgapore.intrinsics import fit_intrinsics
 from signscene.io.signgapore.layout import DEPTH_SUFFIXES, IMAGE_SUFFIXES, CameraConvention, GravityCheck
 from signscene.io.signgapore.sources import FrameFiles
+from signscene.io.signgapore.upright import turn_image, turn_intrinsics, turn_point, turn_pose, upright_turns
 from signscene.types import Frame, Intrinsics
 
 __all__ = ["Scenario", "open_scenario"]
@@ -45,6 +47,9 @@ class Scenario(FrameSequence):
         missing_confidence: frame numbers with depth but no confidence file.
         intrinsics_scale: the factor the stored camera matrix was scaled by to fit the frames
             (1.0 when it already fit; see :func:`~signscene.io.signgapore.intrinsics.fit_intrinsics`).
+        turns: counter-clockwise quarter turns applied to every frame to make it upright (a
+            recording held on its side; see :mod:`~signscene.io.signgapore.upright`); pictures,
+            depth, confidence, intrinsics, poses and query points are all of the turned view.
     """
 
     missing_frame_message = "no frame {frame_id} in this scenario"
@@ -56,6 +61,7 @@ class Scenario(FrameSequence):
         camera_convention: CameraConvention | str = CameraConvention.OPENCV,
         depth_scale: float = 1.0 / imio.MM_PER_M,
         bad_poses: str = "raise",
+        upright: bool = True,
     ) -> None:
         self.root = Path(root)
         if not self.root.is_dir():
@@ -97,6 +103,12 @@ class Scenario(FrameSequence):
             raise DataError("no images/ folder and no rgb.mp4", path=self.root)
         self._index_frames()
         self._fit_intrinsics(width, height)
+        self.turns = upright_turns(self.world_from_camera) if upright else 0
+        if self.turns:
+            self.intrinsics = turn_intrinsics(self.intrinsics, self.turns)
+            self.world_from_camera = turn_pose(self.world_from_camera, self.turns)
+            if self._frame_k is not None:
+                self._frame_intrinsics = [turn_intrinsics(k, self.turns) for k in self._frame_intrinsics]
         self._depth = FrameFiles.find(self.root, "depth", DEPTH_SUFFIXES)
         self._confidence = FrameFiles.find(self.root, "confidence", (".png",))
         if self._confidence is not None and self._depth is None:
@@ -125,6 +137,10 @@ class Scenario(FrameSequence):
             if query_path.exists()
             else None
         )
+        if self.query is not None and self.turns:
+            self.query = Query(options=tuple(
+                replace(o, point_uv=turn_point(o.point_uv, width, height, self.turns)) for o in self.query.options
+            ))
         if self.query is not None:
             for i, option in enumerate(self.query.options):
                 if option.frame_id not in self._position:
@@ -187,7 +203,7 @@ class Scenario(FrameSequence):
     def _read_depth(self, frame_id: int) -> np.ndarray:
         assert self._depth is not None
         file = self._depth.get(frame_id)
-        return imio.read_depth(file.path, depth_scale=self.depth_scale, data=file.data)
+        return turn_image(imio.read_depth(file.path, depth_scale=self.depth_scale, data=file.data), self.turns)
 
     @staticmethod
     def _image_size(path: Path) -> tuple[int, int]:
@@ -248,6 +264,7 @@ class Scenario(FrameSequence):
             assert self._video is not None
             source = self._video.path
             rgb = self._video.read(self._video_index[frame_id])
+        rgb = turn_image(rgb, self.turns)
         if rgb.shape[:2] != (self.intrinsics.height, self.intrinsics.width):
             raise DataError(
                 f"image is {rgb.shape[1]}x{rgb.shape[0]}, other frames are "
@@ -264,7 +281,7 @@ class Scenario(FrameSequence):
                 )
             if self._confidence is not None and frame_id in self._confidence:
                 file = self._confidence.get(frame_id)
-                confidence = imio.read_confidence(file.path, data=file.data)
+                confidence = turn_image(imio.read_confidence(file.path, data=file.data), self.turns)
                 if confidence.shape != depth.shape:
                     raise DataError(
                         f"confidence is {confidence.shape[1]}x{confidence.shape[0]} but depth is {depth.shape[1]}x{depth.shape[0]}",
@@ -325,6 +342,7 @@ def open_scenario(
     check_gravity: bool = True,
     strict: bool = False,
     bad_poses: str = "raise",
+    upright: bool = True,
 ) -> Scenario:
     """Open a scenario folder, validating its files (frames themselves load lazily).
 
@@ -334,11 +352,13 @@ def open_scenario(
         check_gravity: check the convention against depth and warn when it looks wrong.
         strict: raise a DataError instead of warning.
         bad_poses: ``"raise"`` or ``"skip"`` rows with invalid poses (see :func:`read_odometry`).
+        upright: turn the frames of a recording held on its side upright (from gravity in the
+            poses); False reads them as stored.
 
     Raises:
         DataError: naming the file, line and field at fault.
     """
-    scenario = Scenario(root, camera_convention=camera_convention, bad_poses=bad_poses)
+    scenario = Scenario(root, camera_convention=camera_convention, bad_poses=bad_poses, upright=upright)
     if scenario.skipped_poses:
         log.warning("%s: skipped %d frame(s) with invalid poses", scenario.root, len(scenario.skipped_poses))
     for count, what in (
@@ -350,6 +370,9 @@ def open_scenario(
     ):
         if count:
             log.warning("%s: %d %s", scenario.root, count, what)
+    if scenario.turns:
+        log.info("%s: held on its side: frames turned %d degrees counter-clockwise to be upright", scenario.root,
+                 90 * scenario.turns)
     if scenario.intrinsics_scale != 1.0:
         w, h = scenario.intrinsics_source_size
         log.warning(
