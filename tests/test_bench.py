@@ -319,3 +319,30 @@ def test_published_form_gives_the_same_signs_answers_and_tasks(dataset: Path, pl
 
 def _records(run: Path) -> dict[str, dict]:
     return {r["key"]: r for r in map(json.loads, (run / "queries.jsonl").read_text().splitlines())}
+
+
+def test_signscene_agent_is_a_drop_in_for_their_algorithm(
+    scenario_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from signscene.bench.tasks import SignSceneAgent
+
+    monkeypatch.setenv("SIGNSCENE_CACHE", str(tmp_path / "cache"))
+    agent = SignSceneAgent()  # offline defaults: no network, no weights, no simulator truth
+    assert agent.config == BenchConfig().effective() and agent.config.truth_stages() == []
+    with pytest.raises(ConfigError, match="SetGoal"):
+        agent.ProcessScenario(scenario_dir.parent.parent, 1, 1)
+    agent.SetGoal(["Pharmacy"])
+    assert agent.goal == "Pharmacy"
+    root = scenario_dir.parent.parent
+    action = agent.ProcessScenario(str(root), 1, 1)  # their TaskEngine passes integers
+    assert action in ("A", "B", "done", "back") and agent.log[-1]["scenario"] == "S1"
+    cached = agent.scene_cache_path(scenario_dir)
+    assert cached.exists() and cached.is_relative_to(tmp_path / "cache" / "scenes")
+    assert agent.ProcessScenario(root, "E1", "S1") == action and cached == agent.scene_cache_path(root / "E1" / "S1")
+    agent.tried["S1"] = {"A"}
+    agent.SetGoal("Taxi Stand")  # a new task forgets the last one (their harness never calls Clear)
+    assert (agent.goal, agent.log, agent.tried) == ("Taxi Stand", [], {})
+    with pytest.raises(ConfigError, match="one-element list"):
+        agent.SetGoal(["Pharmacy", "Taxi Stand"])
+    agent.Clear()
+    assert agent.goal is None
