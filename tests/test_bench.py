@@ -13,7 +13,7 @@ import pytest
 from signscene.bench.methods import parse_oracle
 from signscene.bench.report import compare_runs
 from signscene.bench.run import BenchConfig, random_letter, run_benchmark
-from signscene.errors import ConfigError
+from signscene.errors import ConfigError, DataError
 from signscene.bench.stats import mcnemar_exact, wilson_interval
 from signscene.bench.tasks import run_task
 from signscene.cli import main
@@ -346,3 +346,9 @@ def test_signscene_agent_is_a_drop_in_for_their_algorithm(
         agent.SetGoal(["Pharmacy", "Taxi Stand"])
     agent.Clear()
     assert agent.goal is None
+    agent.SetGoal("Pharmacy")
+    assert agent.ProcessScenario(root, 1, 9) == "back" and "scenario folder not found" in agent.log[-1]["why"]
+    strict = SignSceneAgent(strict=True)
+    strict.SetGoal("Pharmacy")
+    with pytest.raises(DataError, match="scenario folder not found"):
+        strict.ProcessScenario(root, 1, 9)

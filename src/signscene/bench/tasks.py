@@ -133,6 +133,9 @@ class SignSceneAgent:
         scenes_dir: where built scenes are cached as ``<env>_<scenario>.signscene`` (scenes not
             found there are built and saved). Default: a folder under :func:`default_cache_dir`
             per dataset root and configuration, so scenes of different datasets never mix.
+        strict: raise when a scenario cannot be read or built. By default the agent logs the
+            error, records it in ``log`` and answers ``"back"``, so that one broken scenario does
+            not stop the authors' benchmark (which catches nothing).
 
     Example:
         >>> agent = SignSceneAgent()  # doctest: +SKIP
@@ -141,11 +144,12 @@ class SignSceneAgent:
         'B'
     """
 
-    def __init__(self, config: Any = None, scenes_dir: str | Path | None = None) -> None:
+    def __init__(self, config: Any = None, scenes_dir: str | Path | None = None, *, strict: bool = False) -> None:
         from signscene.bench.run import BenchConfig, _reasoner
 
         self.config = (config if config is not None else BenchConfig()).effective()
         self.scenes_dir = None if scenes_dir is None else Path(scenes_dir)
+        self.strict = strict
         self.reasoner = _reasoner(self.config)
         self.goal: str | None = None
         self.log: list[dict[str, Any]] = []
@@ -215,6 +219,18 @@ class SignSceneAgent:
         if self.goal is None:
             raise ConfigError("call SetGoal(destination) before ProcessScenario")
         scenario_dir = scenario_folder(root, env, sequence)
+        name = scenario_dir.name
+        try:
+            return self._decide(scenario_dir)
+        except SignSceneError as exc:
+            if self.strict:
+                raise
+            log.warning("%s: %s; answering 'back'", scenario_dir, exc)
+            self.log.append({"scenario": name, "action": "back", "why": f"error: {exc}"})
+            return "back"
+
+    def _decide(self, scenario_dir: Path) -> str:
+        assert self.goal is not None
         name = scenario_dir.name
         scene = self._scene(scenario_dir)
         here = [m for m in match_locations(scene, self.goal, include_locational=True)
@@ -412,7 +428,7 @@ def run_tasks(
     if selection.skipped:
         log.info("tasks: skipped %s (as the authors' benchmark does)", ", ".join(selection.skipped))
     agent: SignSceneAgent | RandomAgent = (
-        RandomAgent(config.seed) if config.method == "random" else SignSceneAgent(config, out_dir / "scenes")
+        RandomAgent(config.seed) if config.method == "random" else SignSceneAgent(config, out_dir / "scenes", strict=True)
     )
     results = []
     with path.open("a", encoding="utf-8") as sink:
