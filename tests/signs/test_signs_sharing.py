@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from signscene.signs.sharing import longest_run, name_step, rule_between
+from signscene.signs.sharing import RuleFinder, longest_run, name_step, rule_between
 
 
 def test_name_step_finds_the_names_among_wrapped_lines_despite_jitter() -> None:
@@ -33,12 +33,21 @@ def test_longest_run() -> None:
 
 
 def test_a_rule_is_unbroken_and_letter_feet_are_not() -> None:
-    mask = np.zeros((40, 100), bool)
+    # A board whose light falls off from left to right (30 Lab units across), with noise.
+    rng = np.random.default_rng(0)
+    lab = np.zeros((40, 100, 3), np.float32)
+    lab[..., 0] = np.linspace(210, 180, 100)[None, :]
+    lab[..., 1:] = 128
+    lab += rng.normal(0, 1.5, lab.shape).astype(np.float32)
+    rules = RuleFinder(lab=lab, threshold=7.0)
     upper, lower = (10.0, 0.0, 90.0, 10.0), (10.0, 20.0, 90.0, 30.0)
-    # The feet of bold capitals: 60 % of the row inked, in pieces 8 px wide.
-    for x in range(10, 90, 13):
-        mask[11, x : x + 8] = True
-    assert not rule_between(mask, upper, lower)
-    mask[15, 12:88] = True  # a thin rule across the column
-    assert rule_between(mask, upper, lower)
+    assert not rules.between(upper, lower)  # uneven light is no rule
+    feet = lab.copy()
+    for x in range(10, 90, 13):  # the feet of bold capitals: 60 % of the row, in pieces
+        feet[11, x : x + 8, 0] -= 80
+    assert not RuleFinder(lab=feet, threshold=7.0).between(upper, lower)
+    faint = lab.copy()
+    faint[15, 12:88, 0] -= 12  # a thin, faint grey rule across the column
+    assert RuleFinder(lab=faint, threshold=7.0).between(upper, lower)
+    assert rule_between(RuleFinder(lab=faint, threshold=7.0), upper, lower)
     assert not rule_between(None, upper, lower)

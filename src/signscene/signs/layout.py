@@ -36,7 +36,7 @@ from signscene.signs.rows import (
     BAND_HALF, MIN_CONTRAST, OTHER_BAND, ROW_HEIGHT_CAP, Blob, Box, Segment, best_symbol, find_blobs, is_speck, is_text,
     line_boxes, pair_segments, row_mask, rows_of, split_segments, union,
 )
-from signscene.signs.sharing import Draft, Tall, distinct, overlap, share_symbols
+from signscene.signs.sharing import Draft, RuleFinder, Tall, distinct, overlap, share_symbols
 
 __all__ = ["LayoutEntry", "SignLayout", "analyse_layout"]
 
@@ -51,6 +51,9 @@ _TALL_ASPECT = 0.3
 _SPAN, _STICK_OUT = 0.8, 0.3
 """Ink inside a line's box, at least 0.8 times as tall and reaching 0.3 of its height
 beyond it, is a symbol beside two lines."""
+_RULE_DIFF, _RULE_SHARE = 7.0, 0.12
+"""A pixel may be part of a rule when its colour differs from the board's by this much (Lab)
+or this share of the ink's contrast, whichever is more."""
 _PART = 0.25
 """Pieces of a multi-part symbol are at least this many text heights, and this close."""
 
@@ -305,7 +308,7 @@ def analyse_layout(
     board, ink = _board_colours(lab, boxes)
     mask = _ink_mask(lab, board, ink)
     contrast = float(np.linalg.norm(ink - board))
-    differs = np.linalg.norm(lab - board, axis=2) > max(12.0, 0.2 * contrast)
+    rules = RuleFinder(lab=lab, threshold=max(_RULE_DIFF, _RULE_SHARE * contrast))
     # Only wide boxes are text lines for sure; a narrow one may be a symbol the detector took for a word.
     wide = [b for b in boxes if b[2] - b[0] >= 1.5 * (b[3] - b[1])]
     tall = _tall_symbols(mask, wide, typical_h, classifier, min_symbol_score) if mask is not None else []
@@ -329,7 +332,7 @@ def analyse_layout(
                 symbol_box = (float(sx0), float(row.y0 + sy0), float(sx1), float(row.y0 + sy1))
             drafts.append(Draft(row=k, text_box=text_box, symbol=seg.symbol, symbol_box=symbol_box, board=row.board))
     drafts = distinct(drafts)
-    share_symbols(drafts, tall, mask, differs, typical_h, _typical_pitch(rows) or 1.5 * typical_h)
+    share_symbols(drafts, tall, mask, rules, typical_h, _typical_pitch(rows) or 1.5 * typical_h)
     _mark_headers(drafts, rows)
     entries = tuple(
         LayoutEntry(row=d.row, text_box=d.text_box, symbol=d.symbol, symbol_box=d.symbol_box, header=d.header,

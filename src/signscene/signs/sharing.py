@@ -12,12 +12,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from signscene.signs.classify import SymbolMatch
 from signscene.signs.rows import OTHER_BAND, Box
 
-__all__ = ["Draft", "Tall", "distinct", "line_pitch", "overlap", "rule_between", "share_symbols"]
+__all__ = ["Draft", "RuleFinder", "Tall", "distinct", "line_pitch", "longest_run", "name_step", "overlap", "rule_between", "share_symbols"]
 
 _BESIDE = 3.0
 """Largest gap (text heights) between a tall symbol and the text it goes with."""
@@ -56,26 +57,41 @@ def overlap(a: Box, b: Box) -> float:
     return max(0.0, min(a[2], b[2]) - max(a[0], b[0])) * max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
 
 
-def rule_between(mask: np.ndarray | None, upper: Box, lower: Box) -> bool:
-    """A horizontal rule (or the edge of a panel) between two lines of one column.
+@dataclass(frozen=True, slots=True)
+class RuleFinder:
+    """Finds horizontal rules (or a panel's edge) between two lines of one column.
 
-    A rule is one unbroken run of pixels across at least half the lines' width: the feet
-    of bold capitals can ink half of a row too, but with gaps between the letters.
+    A rule is one unbroken run of pixels across at least half the lines' width whose colour
+    differs from the gap's own board colour (its median) by ``threshold`` (Lab): the gap's
+    own colour, not the board's, so uneven light across a photo is no rule; unbroken, so
+    neither noise nor the feet of bold capitals (half of a row inked, with gaps between the
+    letters) is one. Rules are often faint (a thin grey line, blurred): the threshold is low,
+    and the distance is averaged over three pixels along the row.
 
-    Args:
-        mask: Pixels that differ from the board colour (rules are often fainter than the
-            ink: a thin grey line on a white board).
+    Attributes:
+        lab: (H, W, 3) float32 the image in Lab.
+        threshold: Lowest colour difference of a rule's pixels, Lab units.
     """
-    if mask is None:
-        return False
-    y0, y1 = int(np.ceil(upper[3])), int(lower[1])
-    x0, x1 = int(min(upper[0], lower[0])), int(np.ceil(max(upper[2], lower[2])))
-    if y1 <= y0 or x1 <= x0:
-        return False
-    window = mask[y0:y1, x0:x1]
-    if window.size == 0:
-        return False
-    return longest_run(window) >= _RULE_COVER * window.shape[1]
+
+    lab: np.ndarray
+    threshold: float
+
+    def between(self, upper: Box, lower: Box) -> bool:
+        """Whether a rule separates the line (or symbol) box ``upper`` from ``lower``."""
+        y0, y1 = int(np.ceil(upper[3])), int(lower[1])
+        x0, x1 = int(max(0, min(upper[0], lower[0]))), int(np.ceil(max(upper[2], lower[2])))
+        window = self.lab[y0:y1, x0:x1]
+        if window.shape[0] < 1 or window.shape[1] < 3:
+            return False
+        ref = np.median(window.reshape(-1, 3), axis=0)
+        distance = cv2.blur(np.linalg.norm(window - ref, axis=2), (3, 1))
+        return longest_run(distance > self.threshold) >= _RULE_COVER * window.shape[1]
+
+
+def rule_between(rules: RuleFinder | None, upper: Box, lower: Box) -> bool:
+    """A horizontal rule (or the edge of a panel) between two lines of one column; False
+    without a finder (a board with no contrast)."""
+    return rules is not None and rules.between(upper, lower)
 
 
 def longest_run(rows: np.ndarray) -> int:
@@ -140,7 +156,7 @@ def same_symbol(a: Draft, b: Draft) -> bool:
     return min(ax1, bx1) - max(ax0, bx0) > 0 and min(ay1, by1) - max(ay0, by0) > -2.0
 
 
-def share_symbols(drafts: list[Draft], tall: list[Tall], mask: np.ndarray | None, differs: np.ndarray, h: float, pitch: float) -> None:
+def share_symbols(drafts: list[Draft], tall: list[Tall], mask: np.ndarray | None, rules: RuleFinder | None, h: float, pitch: float) -> None:
     """Give lines without a symbol of their own the tall symbol beside them, their group's
     symbol, or their column's, and link each line to the line above it that shows the same
     symbol (so the parser can join a wrapped name).
@@ -170,7 +186,7 @@ def share_symbols(drafts: list[Draft], tall: list[Tall], mask: np.ndarray | None
         gap_lines = (d.text_box[1] - p.text_box[3]) / max(pitch, 1.0)
         band = float(np.linalg.norm(p.board - d.board)) > OTHER_BAND
         if gap_lines < 1.5 and not band:
-            if rule_between(differs, p.text_box, d.text_box):
+            if rule_between(rules, p.text_box, d.text_box):
                 ruled.append(line_pitch(p, d, 1.0))
             else:
                 prev[i] = j
@@ -231,7 +247,7 @@ def share_symbols(drafts: list[Draft], tall: list[Tall], mask: np.ndarray | None
             under = [m.text_box for m in drafts if m.text_box is not None and m.text_box[1] >= sy1
                      and min(m.text_box[2], tx1) - max(m.text_box[0], tx0) > 0]
             first = min(under, key=lambda b: b[1], default=d.text_box)
-            return rule_between(differs, o.symbol_box, first)
+            return rule_between(rules, o.symbol_box, first)
 
         candidates = [(ty0 - o.symbol_box[3], o) for o in lone
                       if o.symbol_box[3] <= ty0 + 0.3 * h and tx0 - h <= (o.symbol_box[0] + o.symbol_box[2]) / 2 <= tx1 + h
