@@ -102,3 +102,13 @@ def test_names_wrapped_under_a_column_arrow_are_joined(parser: OfflineSignParser
     board = paint_board(("SOUTH PIER",), groups, family=get_family("metro_white"), layout=L.COLUMNS, row_px=48)
     right, total, got, want = _read(parser, board)
     assert right == total, (got, want)
+
+
+def test_a_list_symbol_at_the_far_edge_of_its_panel(parser: OfflineSignParser) -> None:
+    """Grouped names with short lines: the group's symbol stands at the panel's far edge,
+    many text heights from the names, level with the middle of the list."""
+    groups = [(I.FORWARD, ["East Wing Cinema Entrance", "Food Hall", "Main Tower Concourse Centre"]),
+              (I.U_TURN, ["Student Services", "Cinema 5B", "Tower A Food Hall"])]
+    board = paint_board((), groups, family=get_family("mall_white"), layout=L.GROUPED, row_px=48)
+    right, total, got, want = _read(parser, board)
+    assert right == total, (got, want)

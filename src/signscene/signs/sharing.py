@@ -112,9 +112,9 @@ def same_column(a: Box, b: Box, h: float) -> bool:
             or abs(a[0] + a[2] - b[0] - b[2]) <= 2 * _ALIGN * h)
 
 
-def beside(d: Draft, tall: list[Tall], same_row: list[Draft], h: float) -> int | None:
-    """The tall symbol beside a line (overlapping its height, a short gap away, no other
-    text between them), nearest first."""
+def beside(d: Draft, tall: list[Tall], same_row: list[Draft], h: float, *, max_gap: float = _BESIDE) -> int | None:
+    """The tall symbol beside a line (overlapping its height, at most ``max_gap`` text
+    heights away, no other text between them), nearest first."""
     assert d.text_box is not None
     tx0, ty0, tx1, ty1 = d.text_box
     best: tuple[float, int] | None = None
@@ -125,13 +125,19 @@ def beside(d: Draft, tall: list[Tall], same_row: list[Draft], h: float) -> int |
         right = sx0 >= tx1 - 0.2 * h
         gap = sx0 - tx1 if right else tx0 - sx1
         lo, hi = (tx1, sx0) if right else (sx1, tx0)
-        if not -0.2 * h <= gap <= _BESIDE * h:
+        if not -0.2 * h <= gap <= max_gap * h:
             continue
         if any(lo < (o.text_box[0] + o.text_box[2]) / 2 < hi for o in same_row if o.text_box is not None):
             continue
         if best is None or gap < best[0]:
             best = (gap, k)
     return None if best is None else best[1]
+
+
+def _level_with_middle(symbol: Box, span: Box) -> bool:
+    """A symbol whose centre lies in the middle half of a list's height."""
+    cy, quarter = (symbol[1] + symbol[3]) / 2, (span[3] - span[1]) / 4
+    return span[1] + quarter <= cy <= span[3] - quarter
 
 
 def slot_free(mask: np.ndarray | None, symbol_box: Box, line: Box) -> bool:
@@ -209,7 +215,12 @@ def share_symbols(drafts: list[Draft], tall: list[Tall], mask: np.ndarray | None
                                     max(drafts[i].text_box[2] for i in members), max(drafts[i].text_box[3] for i in members)))
             others = [o for o in drafts if o.text_box is not None and all(o is not drafts[i] for i in members)
                       and min(o.text_box[3], span.text_box[3]) - max(o.text_box[1], span.text_box[1]) > 0]
-            k = beside(span, tall, others, h)
+            # A list's symbol may stand at the far edge of its panel (a column of symbols
+            # at the right): any distance, with no other text between them, as long as it
+            # sits level with the middle of the list.
+            k = beside(span, tall, others, h, max_gap=np.inf)
+            if k is not None and not _level_with_middle(tall[k].box, span.text_box):
+                k = beside(span, tall, others, h)
             if k is not None:
                 for i in members:
                     d = drafts[i]
