@@ -253,7 +253,8 @@ def _run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> l
     options: dict[str, np.ndarray] = {}
     option_failures: list[str] = []
     if scenario.query is not None:
-        for o in scenario.query.options:
+        # In frame order: a video is decoded forward, and a read behind the decoder restarts it.
+        for o in sorted(scenario.query.options, key=lambda o: scenario.position_of(o.frame_id)):
             try:
                 options[o.letter] = lift_pixel(scenario.frame_by_id(o.frame_id), o.point_uv,
                                                min_confidence=config.min_confidence)

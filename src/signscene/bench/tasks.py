@@ -198,7 +198,8 @@ class SignSceneAgent:
             sc = open_scenario(scenario_dir, bad_poses="skip", check_gravity=False)
             letters: list[str] = [] if sc.query is None else list(sc.query.letters)
             points: dict[str, np.ndarray] = {}
-            for o in () if sc.query is None else sc.query.options:
+            # In frame order: a video is decoded forward, and a read behind the decoder restarts it.
+            for o in sorted(() if sc.query is None else sc.query.options, key=lambda o: sc.position_of(o.frame_id)):
                 try:
                     points[o.letter] = lift_pixel(sc.frame_by_id(o.frame_id), o.point_uv,
                                                   min_confidence=self.config.min_confidence)
