@@ -39,9 +39,12 @@ def _head_params(rng: np.random.Generator, w: float) -> tuple[str, float, float]
     return style, length, min(width, 0.9)
 
 
-def polyline_arrow(pen: Pen, pts: list[np.ndarray], rng: np.random.Generator, w: float, fill: int = 255) -> None:
-    """A (possibly bent) shaft through ``pts`` with a head at the last point."""
+def polyline_arrow(pen: Pen, pts: list[np.ndarray], rng: np.random.Generator, w: float, fill: int = 255,
+                   head_scale: float = 1.0) -> None:
+    """A (possibly bent) shaft through ``pts`` with a head at the last point; ``head_scale``
+    shrinks the head for a small arrow (a level arrow beside a pictogram)."""
     style, length, width = _head_params(rng, w)
+    length, width = length * head_scale, width * head_scale
     d = pts[-1] - pts[-2]
     d = d / np.linalg.norm(d)
     end = _arrow_head(pen, pts[-1], d, style, length, width, w, fill=fill)

@@ -109,7 +109,7 @@ def _travelator(pen: Pen, rng: np.random.Generator, w: float) -> None:
 
 
 def _lift(pen: Pen, rng: np.random.Generator, w: float) -> None:
-    kind = rng.choice(["cabin", "doors", "figure", "side", "above", "solid"])
+    kind = rng.choice(["cabin", "doors", "figure", "side", "above", "solid", "leaves"])
     hw, hh = uniform(rng, 0.25, 0.38), uniform(rng, 0.36, 0.46)
     edge = w * uniform(rng, 0.4, 0.8)
     tri = uniform(rng, 0.1, 0.17)
@@ -125,6 +125,25 @@ def _lift(pen: Pen, rng: np.random.Generator, w: float) -> None:
         t = min(tri, 0.12)
         pen.polygon([(-0.12 - t, y), (-0.12 + t, y), (-0.12, y + 1.6 * t)])
         pen.polygon([(0.12 - t, y + 1.6 * t), (0.12 + t, y + 1.6 * t), (0.12, y)])
+        return
+    if kind == "leaves":
+        # Two door leaves side by side (outlined, a thin gap or a shared edge between them)
+        # under a pair of call triangles, outlined or filled.
+        top = uniform(rng, 0.12, 0.3)
+        gap = uniform(rng, 0.0, 0.05)
+        rim = min(edge, 0.3 * (hw - gap / 2))
+        for sx in (-1.0, 1.0):
+            a0, a1 = sorted((sx * gap / 2, sx * hw))
+            pen.rect(a0, -0.46, a1, top)
+            pen.rect(a0 + rim, -0.46 + rim, a1 - rim, top - rim, fill=0)
+        y, t = top + uniform(rng, 0.06, 0.1), min(tri, 0.1)
+        hollow = rng.random() < 0.5
+        for cx, up in ((-uniform(rng, 0.08, 0.16), True), (uniform(rng, 0.08, 0.16), False)):
+            tri_pts = [(cx - t, y), (cx + t, y), (cx, y + 1.6 * t)] if up else [(cx - t, y + 1.6 * t), (cx + t, y + 1.6 * t), (cx, y)]
+            if hollow:
+                pen.line([*tri_pts, tri_pts[0]], max(edge * 0.6, 0.02))
+            else:
+                pen.polygon(tri_pts)
         return
     if kind == "solid":
         # A filled cabin, doors parted by a slit, triangles cut out or set above it.
@@ -203,7 +222,10 @@ def with_level(body: Callable[[Pen, np.random.Generator, float], None], level: i
         inner.image = inner.image.transpose(Image.FLIP_LEFT_RIGHT)
     scale = uniform(rng, 0.62, 0.78)
     small = inner.image.resize((round(CANVAS * scale),) * 2, Image.BILINEAR)
-    place = rng.choice(["corner", "corner", "beside", "over", "under", "high"])
+    place = rng.choice(["corner", "corner", "beside", "over", "under", "high", "along", "along"])
+    if place == "along":
+        _along_slope(pen, inner, level, rng, w)
+        return pen
     if place in ("under", "high"):
         # The arrow at the slope's upper end ("high") or under the body ("under").
         pen.image.paste(small, ((CANVAS - small.width) // 2 if place == "high" else (CANVAS - small.width) // 2,
@@ -213,7 +235,7 @@ def with_level(body: Callable[[Pen, np.random.Generator, float], None], level: i
             d = d * np.array([1.0, -1.0])
         c = np.array([uniform(rng, 0.15, 0.3), uniform(rng, 0.25, 0.35)]) if place == "high" else np.array([uniform(rng, -0.2, 0.2), -0.32])
         pen.disc(c, 0.17, fill=0)
-        polyline_arrow(pen, [c - d * 0.14, c + d * 0.14], rng, w * 0.7)
+        polyline_arrow(pen, [c - d * 0.14, c + d * 0.14], rng, w * 0.7, head_scale=uniform(rng, 0.4, 1.0))
         if rng.random() < 0.5:
             pen.image = pen.image.transpose(Image.FLIP_LEFT_RIGHT)
         return pen
@@ -230,10 +252,39 @@ def with_level(body: Callable[[Pen, np.random.Generator, float], None], level: i
     if place == "over":
         # Keep clear of the body under the arrow.
         pen.disc(c, 0.2, fill=0)
-    polyline_arrow(pen, [c - d * 0.17, c + d * 0.17], rng, w * 0.75)
+    polyline_arrow(pen, [c - d * 0.17, c + d * 0.17], rng, w * 0.75, head_scale=uniform(rng, 0.4, 1.0))
     if rng.random() < 0.5:
         pen.image = pen.image.transpose(Image.FLIP_LEFT_RIGHT)
     return pen
+
+
+def _along_slope(pen: Pen, inner: Pen, level: int, rng: np.random.Generator, w: float) -> None:
+    """The body at (nearly) full size and a small arrow parallel to its slope in the free
+    space above or below the flight (whichever holds less of the body), cleared of the body
+    by a thin margin or drawn over it."""
+    scale = uniform(rng, 0.82, 1.0)
+    body = inner.image.resize((round(CANVAS * scale),) * 2, Image.BILINEAR)
+    pen.image.paste(body, ((CANVAS - body.width) // 2, (CANVAS - body.height) // 2), body)
+    ink = np.asarray(pen.image, np.float32) / 255.0
+    slope = np.array([1.0, 1.0 if level > 0 else -1.0]) / math.sqrt(2)
+    normal = np.array([-slope[1], slope[0]])
+    offset = uniform(rng, 0.2, 0.32)
+    along = slope * uniform(rng, -0.12, 0.12)
+
+    def inked(c: np.ndarray) -> float:
+        x, y = pen.xy(c)
+        r = int(0.12 * CANVAS)
+        return float(ink[max(0, int(y) - r) : int(y) + r, max(0, int(x) - r) : int(x) + r].mean())
+
+    sides = sorted((normal, -normal), key=lambda n: inked(n * offset + along))
+    c = (sides[0] if rng.random() < 0.85 else sides[1]) * offset + along
+    half = uniform(rng, 0.12, 0.22)
+    stroke = w * uniform(rng, 0.4, 0.8)
+    if rng.random() < 0.6:
+        pen.line([c - slope * (half + 0.04), c + slope * (half + 0.06)], stroke * uniform(rng, 2.5, 4.0), fill=0)
+    polyline_arrow(pen, [c - slope * half, c + slope * half], rng, stroke, head_scale=uniform(rng, 0.3, 0.5))
+    if rng.random() < 0.5:
+        pen.image = pen.image.transpose(Image.FLIP_LEFT_RIGHT)
 
 
 def panel(pen: Pen, rng: np.random.Generator) -> Pen:
