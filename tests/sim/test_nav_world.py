@@ -11,7 +11,14 @@ from shapely.geometry import LineString, Point, box
 from shapely.ops import unary_union
 
 from signscene.errors import ConfigError
-from signscene.sim.nav_world import ARRIVAL_DEPTH_M, build_nav_world, place_transform, shortest_path_length
+from signscene.instructions import Instruction
+from signscene.sim.nav_world import (
+    ARRIVAL_DEPTH_M,
+    STOP_RADIUS_M,
+    build_nav_world,
+    place_transform,
+    shortest_path_length,
+)
 
 
 @pytest.fixture(scope="module")
@@ -23,14 +30,33 @@ def test_goal_is_on_each_route_sign_on_the_branch_that_leads_on(nav):
     for j in nav.junctions:
         rows = [r for r in j.world.signs[0].rows if r.location == nav.destination]
         assert len(rows) == 1 and rows[0].branch_id == j.route_branch
-        # ... and on no other branch of any sign.
+        # ... and on no other branch of any sign (the destination's own board names it as "you are here").
         for s in j.world.signs:
+            if j.index == len(nav.junctions) - 1 and s.id == nav.label_sign:
+                continue
             for r in s.rows:
                 if r.location == nav.destination:
                     assert r.branch_id == j.route_branch
         # No other name contains it (or is contained in it): a match is unambiguous.
         others = {r.location.lower() for s in j.world.signs for r in s.rows if r.location != nav.destination}
         assert not any(nav.destination.lower() in o or o in nav.destination.lower() for o in others)
+
+
+def test_the_destination_has_a_board_naming_it_and_stops_are_judged_by_distance(nav):
+    last = nav.junctions[-1]
+    board = last.world.signs[nav.label_sign]
+    assert board.rows[0].location == nav.destination and board.rows[0].instruction is Instruction.LOCATIONAL
+    assert all(r.instruction is Instruction.BACKWARDS for r in board.rows[1:])
+    # It stands in the route arm, facing the robot coming from the hub, and its stop spot is free floor.
+    line = last.route_line()
+    assert line.distance(Point(*board.centre[:2])) < last.world.branches[last.route_branch].width_m / 2
+    assert float(board.face_normal[:2] @ (np.zeros(2) - board.centre[:2])) > 0
+    d = nav.destination_point()
+    assert last.free.contains(Point(*d)) and nav.at_destination(last.index, d)
+    assert nav.stopped_at_destination(last.index, d) and nav.stop_error_m(last.index, d) == pytest.approx(0.0)
+    aside = d + np.array([STOP_RADIUS_M + 0.1, 0.0])
+    assert not nav.stopped_at_destination(last.index, aside)
+    assert not nav.stopped_at_destination(0, d) and math.isinf(nav.stop_error_m(0, d))  # right place, wrong junction
 
 
 def test_portals_join_route_exit_to_next_arrival_exit(nav):
@@ -61,16 +87,16 @@ def test_place_transform_is_rigid(nav):
 
 def test_at_destination(nav):
     last = len(nav.junctions) - 1
-    assert nav.at_destination(last, nav.destination_point())
+    assert nav.at_destination(last, nav.region_point())
     assert not nav.at_destination(last, np.zeros(2))  # the hub
-    assert not nav.at_destination(0, nav.destination_point())  # right place, wrong junction
+    assert not nav.at_destination(0, nav.region_point())  # right place, wrong junction
     j = nav.junctions[last]
     line = LineString(j.world.branches[j.route_branch].centreline_xy)
     entry_s = line.project(Point(j.world.branches[j.route_branch].entry_point[:2]))
     before = line.interpolate(entry_s + ARRIVAL_DEPTH_M - 0.5)
     assert not nav.at_destination(last, np.array([before.x, before.y]))
     # Off to the side of the arm, well beyond its half width: not there.
-    p = nav.destination_point()
+    p = nav.region_point()
     d = np.asarray(line.coords[-1]) - np.asarray(line.coords[-2])
     side = np.array([-d[1], d[0]]) / np.linalg.norm(d) * (j.world.branches[j.route_branch].width_m / 2 + 1.0)
     assert not nav.at_destination(last, p + side)
@@ -95,6 +121,7 @@ def test_shortest_path_of_the_chain_is_at_least_the_straight_legs(nav):
         b = nav.destination_point() if j.index == len(nav.junctions) - 1 else np.asarray(j.world.branches[j.route_branch].exit_point[:2])
         straight += float(np.linalg.norm(b - a))
     assert straight - 1e-6 <= total <= 1.5 * straight
+    assert nav.shortest_path_m(region=True) < total  # the oracle's region begins before the destination
 
 
 def test_deterministic_and_checked():

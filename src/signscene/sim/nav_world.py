@@ -10,7 +10,13 @@ The destination's name is written on the first sign of every junction, on the ro
 route branch (the row's old name is replaced, as :mod:`signscene.sim.dataset` chains tasks);
 every other branch is a dead end. The destination itself is the far part of the last
 junction's route arm: :meth:`NavWorld.at_destination` is true once the robot is on that arm's
-centreline more than :data:`ARRIVAL_DEPTH_M` past its entry.
+centreline more than :data:`ARRIVAL_DEPTH_M` past its entry (the oracle arrival). A robot that
+decides for itself finds the destination's board at the arm's far end: a totem beside the arm
+(:data:`LABEL_END_M` before its end, past any subgoal the robot is sent to), facing the arriving
+robot, whose "you are here" line names the destination (above the other places of the last
+sign, pointing back), as the benchmark's end scenarios carry theirs (:attr:`NavWorld.label_sign`).
+:meth:`NavWorld.destination_point` is the spot :data:`STOP_OFFSET_M` in front of its face; :meth:`NavWorld.stopped_at_destination` judges a stop: within
+:data:`STOP_RADIUS_M` of it.
 
 >>> nav = build_nav_world("mall_a", 0, hops=2)
 >>> len(nav.junctions), nav.destination in [r.location for r in nav.junctions[0].world.signs[0].rows]
@@ -30,14 +36,23 @@ from shapely.ops import unary_union
 from shapely.prepared import prep
 
 from signscene.errors import ConfigError
+from signscene.geometry import world_from_sign_frame
+from signscene.instructions import Instruction
 from signscene.sim.envs import Mount, env_spec
 from signscene.sim.generate import generate_world
-from signscene.sim.world import BranchKind, World
+from signscene.sim.signs import board_size
+from signscene.sim.world import BranchKind, SignBoard, SignRow, World
 
-__all__ = ["ARRIVAL_DEPTH_M", "Junction", "NavWorld", "build_nav_world", "shortest_path_length", "place_transform"]
+__all__ = ["ARRIVAL_DEPTH_M", "LABEL_END_M", "STOP_OFFSET_M", "STOP_RADIUS_M", "Junction", "NavWorld", "build_nav_world", "shortest_path_length", "place_transform"]
 
 ARRIVAL_DEPTH_M = 3.0
 """How far into the last route arm (past its entry) the destination region starts."""
+LABEL_END_M = 0.8
+"""How far before the end of the last route arm the destination's board stands."""
+STOP_OFFSET_M = 1.0
+"""The destination point lies this far in front of the destination's board (towards the hub)."""
+STOP_RADIUS_M = 2.0
+"""A stop counts as arrival within this distance of the destination point."""
 
 
 def _seed(*parts: int) -> int:
@@ -120,6 +135,7 @@ class NavWorld:
         junctions: The chain; the robot starts in ``junctions[0]``.
         start_xy: Start position, junction 0 local frame (on the arrival arm).
         start_yaw: Start heading, junction 0 local frame (towards the hub).
+        label_sign: Index of the destination's board in the last junction's ``world.signs``.
     """
 
     env: str
@@ -128,6 +144,7 @@ class NavWorld:
     junctions: tuple[Junction, ...]
     start_xy: tuple[float, float]
     start_yaw: float
+    label_sign: int
 
     def at_destination(self, junction: int, xy_local: np.ndarray) -> bool:
         """True when a robot at ``xy_local`` in ``junction`` is in the destination region."""
@@ -140,8 +157,26 @@ class NavWorld:
         entry_s = line.project(Point(branch.entry_point[:2]))
         return line.project(p) >= entry_s + ARRIVAL_DEPTH_M and line.distance(p) <= branch.width_m / 2 + 0.05
 
+    def stopped_at_destination(self, junction: int, xy_local: np.ndarray) -> bool:
+        """True when a robot that stops at ``xy_local`` in ``junction`` has arrived: in the last
+        junction, within :data:`STOP_RADIUS_M` of :meth:`destination_point`."""
+        return self.stop_error_m(junction, xy_local) <= STOP_RADIUS_M
+
+    def stop_error_m(self, junction: int, xy_local: np.ndarray) -> float:
+        """Distance from a stop to :meth:`destination_point`; infinite in another junction."""
+        if junction != len(self.junctions) - 1:
+            return math.inf
+        return float(np.linalg.norm(np.asarray(xy_local, dtype=np.float64)[:2] - self.destination_point()))
+
     def destination_point(self) -> np.ndarray:
-        """(2,) where the destination region begins on its arm, last junction's local frame."""
+        """(2,) the destination: :data:`STOP_OFFSET_M` in front of its board's face (inside the
+        oracle's destination region), last junction's local frame."""
+        board = self.junctions[-1].world.signs[self.label_sign]
+        n = board.face_normal[:2] / np.linalg.norm(board.face_normal[:2])
+        return board.centre[:2] + STOP_OFFSET_M * n
+
+    def region_point(self) -> np.ndarray:
+        """(2,) where the oracle's destination region begins on the route arm's centreline, last junction's local frame."""
         j = self.junctions[-1]
         line = j.route_line()
         entry_s = line.project(Point(j.world.branches[j.route_branch].entry_point[:2]))
@@ -172,18 +207,19 @@ class NavWorld:
                 return junction - 1
         return None
 
-    def shortest_path_m(self, *, clearance_m: float = 0.3) -> float:
-        """Length of the shortest collision-free path from the start to the destination region.
+    def shortest_path_m(self, *, clearance_m: float = 0.3, region: bool = False) -> float:
+        """Length of the shortest collision-free path from the start to the destination point
+        (``region``: to where the oracle's destination region begins, :meth:`region_point`).
 
         Per junction: from where the robot enters (the start, or the arrival exit) to where
-        it leaves (the route exit, or the destination point), inside the free area shrunk by
+        it leaves (the route exit, or the destination), inside the free area shrunk by
         ``clearance_m``; the legs meet at the portals.
         """
         total = 0.0
         for j in self.junctions:
             a = np.asarray(self.start_xy) if j.index == 0 else np.asarray(j.world.branches[j.world.arrival_branch_id].exit_point[:2])
             last = j.index == len(self.junctions) - 1
-            b = self.destination_point() if last else np.asarray(j.world.branches[j.route_branch].exit_point[:2])
+            b = (self.region_point() if region else self.destination_point()) if last else np.asarray(j.world.branches[j.route_branch].exit_point[:2])
             total += shortest_path_length(j.free.buffer(-clearance_m, join_style="mitre").simplify(0.02), a, b)
         return total
 
@@ -280,6 +316,7 @@ def build_nav_world(env: str, seed: int, *, hops: int = 3, max_attempts: int = 4
         raise ConfigError(f"no unused destination name in {spec.env.value}")
     dest = pool[int(rng.integers(len(pool)))]
     worlds = [_rename_row(w, 0, o, dest) for w, o in zip(worlds, olds, strict=True)]
+    worlds[-1] = _with_label(worlds[-1], routes[-1], dest, side=1.0 if rng.random() < 0.5 else -1.0)
     junctions: list[Junction] = []
     g = np.eye(4)
     for k, (w, b) in enumerate(zip(worlds, routes, strict=True)):
@@ -288,7 +325,42 @@ def build_nav_world(env: str, seed: int, *, hops: int = 3, max_attempts: int = 4
         junctions.append(Junction(index=k, world=w, global_from_local=g, route_branch=b, free=_free_area(w)))
     start, yaw = _start_pose(worlds[0], junctions[0].free)
     return NavWorld(env=spec.env.value, seed=int(seed), destination=dest, junctions=tuple(junctions),
-                    start_xy=start, start_yaw=yaw)
+                    start_xy=start, start_yaw=yaw, label_sign=len(worlds[-1].signs) - 1)
+
+
+def _label_s(line: LineString) -> float:
+    """Arc length along a route arm's centreline where the destination's board stands."""
+    return max(line.length - LABEL_END_M, 0.0)
+
+
+def _with_label(world: World, route_branch: int, name: str, *, side: float) -> World:
+    """``world`` with the destination's board: a totem :data:`LABEL_END_M` before the route arm's end.
+
+    It stands on ``side`` (+1 left, -1 right of the arm's direction) as far out as its width
+    allows, facing the robot arriving from the hub. Its "you are here" line is ``name``; below
+    it the other places of the junction's first sign point back the way the robot came (a
+    header alone on a board is read as a name without a symbol).
+    """
+    branch = world.branches[route_branch]
+    line = LineString(branch.centreline_xy)
+    s = _label_s(line)
+    at, behind = line.interpolate(s), line.interpolate(max(s - 0.5, 0.0))
+    u = np.array([at.x - behind.x, at.y - behind.y])
+    u /= np.linalg.norm(u)
+    others = [r.location for r in world.signs[0].rows if r.instruction is not Instruction.LOCATIONAL and r.location != name]
+    rows = (SignRow(location=name, instruction=Instruction.LOCATIONAL, branch_id=None),
+            *(SignRow(location=o, instruction=Instruction.BACKWARDS, branch_id=None) for o in others[:2]))
+    style = world.look.sign
+    width, height = board_size(rows, row_height_m=0.85 * style.row_height_m, family=style.family)
+    width = min(width, 1.6)
+    offset = max(0.0, branch.width_m / 2 - max(0.5, width / 2 + 0.15))
+    xy = np.array([at.x, at.y]) + side * offset * np.array([-u[1], u[0]])
+    centre = np.array([xy[0], xy[1], max(1.35, 0.75 + height / 2)])
+    board = SignBoard(id=len(world.signs), mount=Mount.TOTEM,
+                      world_from_sign=world_from_sign_frame(centre, np.array([-u[0], -u[1], 0.0])),
+                      width_m=width, height_m=height, thickness_m=0.08, rows=rows,
+                      reader_branch_id=route_branch, symbol_layout=style.symbol_layout)
+    return dataclasses.replace(world, signs=(*world.signs, board))
 
 
 def _start_pose(world: World, free: Polygon) -> tuple[tuple[float, float], float]:

@@ -190,6 +190,10 @@ class SimRobot:
         """The simulator's word: the robot is in the destination region."""
         return self.nav.at_destination(self.s.junction, np.array([self.s.x, self.s.y]))
 
+    def stop_error_m(self) -> float:
+        """The simulator's judge of a stop here: true distance to the destination point (inf in another junction)."""
+        return self.nav.stop_error_m(self.s.junction, np.array([self.s.x, self.s.y]))
+
     def _log(self) -> None:
         self.s.track.append(TrackPoint(t=round(self.s.t, 4), true=self.true_pose(), odom=self.pose(), junction=self.s.junction))
 
