@@ -3,7 +3,9 @@
 Prints one JSON object: success rate and mean path ratio (path length over the shortest
 collision-free path, successful episodes) over ``--episodes`` episodes of
 ``signscene navigate-bench`` (environments in turn, destinations 2-4 signs away, offline
-parser and geometric reasoner, simulator-truth board masks unless ``--signs ocr``), and the
+parser and geometric reasoner; perception only, OCR boards, seeded paths, geometric
+structures and arrival by reading, unless ``--oracle`` names stages to take from the simulator,
+e.g. ``--oracle signs,paths,structures,arrival`` for the old simulator-fed runs), and the
 costs that decide whether the loop keeps up with a 10 Hz camera on one core:
 
 * ``perception_ms``/``perception_ms_p90``: per camera frame processed (detection on the
@@ -29,19 +31,19 @@ from dataclasses import replace
 import numpy as np
 
 from signscene.sim.nav_bench import run_navigate_bench
-from signscene.sim.nav_episode import EpisodeConfig
+from signscene.sim.nav_episode import EpisodeConfig, parse_oracle
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=5)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--signs", choices=("sim-truth", "ocr"), default="sim-truth")
+    parser.add_argument("--oracle", default="", help="stages from the simulator: any of signs, paths, structures, arrival")
     parser.add_argument("--jobs", type=int, default=1)
     args = parser.parse_args()
     records = []
     with tempfile.TemporaryDirectory() as out:
-        summary = run_navigate_bench(args.episodes, args.seed, out, base=replace(EpisodeConfig(), signs=args.signs),
+        summary = run_navigate_bench(args.episodes, args.seed, out, base=replace(EpisodeConfig(), oracle=parse_oracle(args.oracle)),
                                      jobs=args.jobs, on_episode=records.append)
     print(json.dumps({
         "episodes": summary["episodes"],
@@ -57,7 +59,9 @@ def main() -> None:
         "perceived_hz": summary["perceived_hz"],
         "jobs": args.jobs,
         "wall_s_per_episode": round(float(np.mean([r["wall_s"] for r in records])), 2),
-        "signs": args.signs,
+        "perception": summary["perception"],
+        "oracle": summary["oracle"],
+        "arrival": summary["arrival"],
         "failures": summary["failures"],
     }, sort_keys=True))
 

@@ -19,7 +19,9 @@ from signscene.sim.robot import SimRobot
 from signscene.sim.truth import SimTruthPathSegmenter, SimTruthSignDetector, SimTruthStructureDetector
 from signscene.understand import make_parser
 
-ONE_SIGN = EpisodeConfig(env="hospital_a", seed=1, hops=1)
+# The simulator's board masks, floor, structures and arrival: the old behaviour, fast and deterministic
+# (the perception-only defaults are tested in test_nav_perception.py).
+ONE_SIGN = EpisodeConfig(env="hospital_a", seed=1, hops=1, oracle=("signs", "paths", "structures", "arrival"))
 TIMING = ("decision_ms", "perception_ms", "perception_ms_p90", "control_tick_ms", "wall_s", "loop_s", "simulator_s",
           "realtime_factor")
 
@@ -81,7 +83,8 @@ def test_estimated_pose_at_reading_time_faces_the_true_normal():
 
 
 def test_goal_on_no_sign_gives_up_honestly():
-    cfg = dataclasses.replace(ONE_SIGN, goal="Quantum Teleporter Bay",
+    # Arrival by reading: the oracle would call a robot that wanders into the destination's corridor arrived.
+    cfg = dataclasses.replace(ONE_SIGN, goal="Quantum Teleporter Bay", oracle=("signs", "paths", "structures"),
                               navigate=NavigateConfig(active=ActiveConfig(max_advances=2)))
     rec = run_episode(cfg)
     assert not rec["succeeded"] and rec["reason"].startswith("gave up: no unread sign found")

@@ -78,6 +78,7 @@ def test_shortcut_trail_cuts_loops_and_ends_at_the_start():
 
 
 def test_wrong_first_choice_is_undone_by_backtracking():
+    """Simulator board masks, floor, structures and arrival (``at_destination``): fast and deterministic."""
     nav = build_nav_world("hospital_a", 1, hops=1)
     robot = SimRobot(nav, np.random.default_rng(0))
     perception = Perception(signs=SimTruthSignDetector(robot), paths=SimTruthPathSegmenter(robot),
@@ -93,7 +94,7 @@ def test_wrong_first_choice_is_undone_by_backtracking():
     first = rec["decisions"][0]
     assert first["reason"].startswith("forced wrong")
     assert route.distance(Point(first["subgoal"][:2])) > width  # the forced choice is off the route arm
-    assert result.succeeded, result.reason
+    assert result.arrived, result.reason
     assert result.backtracks >= 1 and rec["backtracks"][0]["to_leg"] == 1
     taken = rec["backtracks"][-1]
     assert taken["take"] is not None and route.distance(Point(taken["position"])) < width / 2 + 1.5
@@ -156,7 +157,7 @@ def test_an_exhausted_junction_sends_the_robot_one_junction_further_back(monkeyp
     _ScriptedAgent.script = [("decide", None), ("decide", None), ("fail", "search"), ("arrive", None)]
     robot = _StillRobot()
     result = nav_mod.navigate(robot, "X", None, None, None, at_destination=lambda: robot.at is not None)
-    assert result.succeeded and calls == [2, 1] and result.backtracks == 2
+    assert result.arrived and calls == [2, 1] and result.backtracks == 2
     # A leg may end at a dead end (for the loop to backtrack) only once a junction was decided.
     assert _ScriptedAgent.last.flags == [False, True, True, True]
 
@@ -166,5 +167,5 @@ def test_an_exhausted_junction_sends_the_robot_one_junction_further_back(monkeyp
         calls.append(choice.leg), record["backtracks"].append({}))[-1])
     _ScriptedAgent.script = [("decide", None), ("decide", None), ("fail", "search")]
     result = nav_mod.navigate(robot, "X", None, None, None, at_destination=lambda: False)
-    assert not result.succeeded and calls == [2, 1]
+    assert not result.arrived and calls == [2, 1]
     assert "every branch tried at leg 2's junction (A); leg 1's junction (A)" in result.reason

@@ -1,4 +1,9 @@
-"""``signscene navigate``: one episode from the command line, its outputs and exit status."""
+"""``signscene navigate``: one episode from the command line, its outputs and exit status.
+
+The episode runs with ``--oracle signs,paths,structures,arrival`` (the simulator's board masks,
+floor, structures and arrival) to stay fast and deterministic; the perception-only defaults
+are tested in ``test_nav_perception.py``.
+"""
 
 from __future__ import annotations
 
@@ -17,7 +22,7 @@ from signscene.sim.robot import SimRobot
 def test_navigate_writes_plot_maps_record_and_json(tmp_path, capsys):
     out = tmp_path / "out"
     code = main(["navigate", "--env", "mall_c", "--seed", "0", "--hops", "1", "--out", str(out),
-                 "--record", str(tmp_path / "scenario"), "--json"])
+                 "--record", str(tmp_path / "scenario"), "--oracle", "signs,paths,structures,arrival", "--json"])
     rec = json.loads(capsys.readouterr().out)
     assert code == 0 and rec["succeeded"] and rec["pipeline"] == "offline"
     assert {"path_ratio", "signs_read", "vlm_calls", "decision_ms", "control_tick_ms"} <= set(rec)

@@ -5,7 +5,9 @@ and each parse with the rows of the sign board the robot stands in front of (the
 simulator's truth). Grounding is answered by an oracle that sees the same rendered map the
 reasoner sends and picks what the geometric reasoner picks; another run answers "A" to
 everything, and a third sends replies that name no candidate. Every reply crosses HTTP and
-goes through the clients' parsing and the reply checks.
+goes through the clients' parsing and the reply checks. The episodes take board masks,
+floor, structures and arrival from the simulator (``at_destination=robot.at_destination``,
+``--oracle signs,paths,structures,arrival``): the old behaviour, fast and deterministic.
 """
 
 from __future__ import annotations
@@ -107,7 +109,7 @@ def _episode(hops: int, spy: bool):
 
 def test_vlm_parses_and_grounds_every_decision_over_http_and_the_robot_arrives():
     nav, result, oracle, requests = _episode(hops=2, spy=True)
-    assert result.succeeded, result.reason
+    assert result.arrived, result.reason
     grounds = [r for r, k in zip(requests, oracle.kinds) if k == "ground"]
     parses = [r for r, k in zip(requests, oracle.kinds) if k == "parse"]
     assert oracle.kinds.count("dictionary") == 1  # the in-context step is asked once and reused
@@ -147,7 +149,7 @@ def test_replies_that_name_no_candidate_end_the_episode_with_the_reason(tmp_path
     oracle = _Oracle(None, rows=lambda: _rows_reply(route_sign))  # grounding stays None: "I cannot tell."
     with FakeServer(responder=oracle) as server:
         code = main(["-q", "navigate", "--env", ENV, "--seed", str(SEED), "--hops", "2", "--out", str(tmp_path),
-                     "--vlm", f"openai:test-vlm@{server.url}/v1", "--no-cache", "--json"])
+                     "--vlm", f"openai:test-vlm@{server.url}/v1", "--no-cache", "--oracle", "signs,paths,structures,arrival", "--json"])
         n = len(server.requests)
     rec = json.loads(capsys.readouterr().out)
     assert code != 0 and not rec["succeeded"] and rec["pipeline"] == "vlm"

@@ -10,10 +10,24 @@ from pathlib import Path
 from signscene.cli.common import _vlm_options, add_vlm_arguments
 
 
-def _episode_base(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from signscene.sim.nav_episode import EpisodeConfig
+_ORACLE_HELP = ("stages to take from the simulator instead of perceiving or deciding them, any of signs, paths, "
+                "structures, arrival (comma separated; default: none, perception only). arrival: the episode ends "
+                "when the simulator says the robot is in the destination region, instead of the robot stopping "
+                "where it reads a 'you are here' line naming its goal. Outputs name every resolved backend")
 
-    return EpisodeConfig(signs=args.signs, vlm=args.vlm, vlm_options=_vlm_options(args) if args.vlm else None)
+
+def _episode_base(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    from signscene.sim.nav_episode import EpisodeConfig, parse_oracle
+
+    return EpisodeConfig(signs=args.signs, paths=args.paths, structures=args.structures, oracle=parse_oracle(args.oracle),
+                         vlm=args.vlm, vlm_options=_vlm_options(args) if args.vlm else None)
+
+
+def _add_perception_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--signs", default="ocr", help="sign board detector backend (default: ocr; reading is always the parser's)")
+    p.add_argument("--paths", default="seeded", help="path segmenter backend (default: seeded)")
+    p.add_argument("--structures", default="geometric", help="structure detector backend (default: geometric)")
+    p.add_argument("--oracle", default="", metavar="STAGES", help=_ORACLE_HELP)
 
 
 def _cmd_navigate(args: argparse.Namespace) -> int:
@@ -29,6 +43,9 @@ def _cmd_navigate(args: argparse.Namespace) -> int:
         return 0 if rec["succeeded"] else 1
     verdict = "reached" if rec["succeeded"] else "did not reach"
     print(f"{rec['env']} seed {rec['seed']}: {verdict} {rec['goal']!r} ({rec['reason']})")
+    used = ", ".join(f"{k} {v}" for k, v in rec["perception"].items())
+    print(f"  perception: {used}; arrival by {rec['arrival']}"
+          + (f"; oracle: {', '.join(rec['oracle'])}" if rec["oracle"] else " (perception only)"))
     print(f"  signs read {rec['signs_read']}, legs {rec['legs']}, path {rec['path_m']:.1f} m "
           f"(shortest {rec['shortest_m']:.1f} m, ratio {rec['path_ratio']}), robot time {rec['time_s']:.0f} s, "
           f"bumps {rec['bumps']}")
@@ -57,7 +74,9 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     """Add the ``navigate`` and ``navigate-bench`` commands."""
     nav = sub.add_parser(
         "navigate", help="one sign-following episode of a simulated robot in a multi-junction world",
-        description="Drive a simulated robot to --goal by reading signs (active SignScene at each junction). Writes a "
+        description="Drive a simulated robot to --goal by reading signs (active SignScene at each junction) until it "
+        "reads a 'you are here' line naming the goal and stops there; the simulator then judges the stop (within 2 m "
+        "of the destination). Perception only unless --oracle names stages. Writes a "
         "top-down trajectory plot, the sign-centric map of each decision and the episode record to --out.",
     )
     nav.add_argument("--goal", default=None, help="destination text (default: the world's destination)")
@@ -68,22 +87,22 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     nav.add_argument("--record", metavar="DIR", default=None,
                      help="also write each junction decision as a scenario DIR/E1/S<k>/ (SiGNgapore layout with a "
                      "query and simulator truth) that `signscene bench DIR --signs annotations --paths annotations` grades")
-    nav.add_argument("--signs", choices=("sim-truth", "ocr"), default="sim-truth",
-                     help="sign board detector (default: sim-truth board masks; reading is always the parser's)")
+    _add_perception_arguments(nav)
     nav.add_argument("--json", action="store_true", help="print the episode record as JSON")
     add_vlm_arguments(nav)
     nav.set_defaults(func=_cmd_navigate)
 
     navb = sub.add_parser(
         "navigate-bench", help="many sign-following episodes: success rate, path ratio, timings",
-        description="Episodes in the nine environment types in turn, destinations 2-4 signs away; writes "
-        "episodes.jsonl (as it goes), summary.json and per-episode plots and maps to --out.",
+        description="Episodes in the nine environment types in turn, destinations 2-4 signs away; perception only "
+        "unless --oracle names stages (e.g. --oracle signs,paths,structures,arrival for the old simulator-fed runs); writes "
+        "episodes.jsonl (as it goes), summary.json (with the resolved perception and oracle) and per-episode plots and maps to --out.",
     )
     navb.add_argument("--episodes", type=int, default=20, help="number of episodes (default: 20)")
     navb.add_argument("--seed", type=int, default=0, help="benchmark seed (default: 0)")
     navb.add_argument("--env", default=None, help="one environment type for every episode (default: all in turn)")
     navb.add_argument("--out", default="navigate-bench-out", help="output folder")
-    navb.add_argument("--signs", choices=("sim-truth", "ocr"), default="sim-truth", help="sign board detector")
+    _add_perception_arguments(navb)
     navb.add_argument("--jobs", type=int, default=1,
                       help="parallel processes (each episode's perception runs on one core); results do not depend on it")
     add_vlm_arguments(navb)

@@ -9,7 +9,8 @@ One :class:`ActiveSignScene` leg runs a small state machine, one method per stat
              ``fail_at_dead_end`` (the loop can backtrack)
     APPROACH servo to a viewpoint facing the sign head-on at a reading distance, tilting the
              camera for high boards, re-estimating the sign pose from depth on the way
-    PARSE    read the sign from the aligned views; goal not on it: back to SEARCH
+    PARSE    read the sign from the aligned views; a "you are here" line naming the goal:
+             ARRIVE; goal not on it: back to SEARCH
     EXPLORE  turn in place, then again at the junction's hub (the widest open point near
              the sign); visit frontier candidates (convex protrusions of the ground region),
              the one nearest the matched arrow first, until the goal grounds (geometric
@@ -17,6 +18,8 @@ One :class:`ActiveSignScene` leg runs a small state machine, one method per stat
              of the runner-up
     GROUND   match, render the sign-centric map, reason (one VLM call), lift to a 3D subgoal
     GO       drive to the subgoal
+    ARRIVE   walk up to the board that names the goal and stop: the robot's own decision
+             that it has arrived (``arrive_by_reading``; the leg result says ``arrived``)
     DONE / FAILED
 
 Every transition is logged with its reason in the episode record. Perception runs on the
@@ -39,7 +42,8 @@ import numpy as np
 from signscene.fuse import SceneBuilder
 from signscene.reason.geometric import GeometricReasoner
 from signscene.reason.ground import Grounding, ground
-from signscene.reason.match import best_match
+from signscene.instructions import Instruction
+from signscene.reason.match import best_match, match_locations
 from signscene.robot.base import AimableCamera, Motion, Robot, drive_to, turn_to, wrap_angle
 from signscene.robot.explore import ExploreMixin
 from signscene.robot.frontier import ground_polygon
@@ -106,7 +110,8 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
         state, reason = State.SEARCH, "start of leg"
         self.log_transition(None, state, reason)
         handlers = {State.SEARCH: self.search, State.APPROACH: self.approach, State.PARSE: self.parse,
-                    State.EXPLORE: self.explore, State.GROUND: self.ground, State.GO: self.go}
+                    State.EXPLORE: self.explore, State.GROUND: self.ground, State.GO: self.go,
+                    State.ARRIVE: self.arrive}
         last = None
         while state not in (State.DONE, State.FAILED):
             if self.done():
@@ -118,7 +123,8 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
         leg = self._leg
         g = leg.grounding
         return LegResult(state=state, reason=reason, last_state=last, grounding=g, scene=leg.scene,
-                         heading_rad=None if g is None else g.heading_rad, origin_xy=leg.hub)
+                         heading_rad=None if g is None else g.heading_rad, origin_xy=leg.hub,
+                         arrived=state is State.DONE and last is State.ARRIVE)
 
     def begin_leg(self, goal: str, *, heading_hint: float | None = None, origin_xy: np.ndarray | None = None) -> None:
         """Start a leg (a fresh local map) without running it: the state methods can then be stepped.
@@ -298,6 +304,12 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
         cues = [{"location": c.location, "instruction": c.instruction.value} for c in parsed.cues]
         self.record.setdefault("signs_read", []).append({"leg": self.legs, "position": np.round(parsed.position, 3).tolist(), "cues": cues})
         one = SignScene(signs=(parsed,), structures=(), paths=leg.builder.build().paths)
+        if self.config.arrive_by_reading:
+            here = [m for m in match_locations(one, self.goal, include_locational=True)
+                    if m.instruction is Instruction.LOCATIONAL and m.score >= self.config.threshold]
+            if here:
+                leg.arrival = parsed
+                return State.ARRIVE, f"{self.goal!r} matched the you-are-here line {here[0].location!r} (score {here[0].score:.0f})"
         match = best_match(one, self.goal, threshold=self.config.threshold)
         if match is None:
             return State.SEARCH, f"{self.goal!r} is not on this sign ({len(cues)} cues read)"
@@ -347,3 +359,15 @@ class ActiveSignScene(ServoMixin, ExploreMixin):
         if m.bumped:
             return State.DONE, f"stopped {np.linalg.norm(goal - self.robot.pose().xy):.1f} m short of the subgoal (bumped)"
         return State.DONE, "subgoal reached"
+
+    def arrive(self) -> tuple[State, str]:
+        """Walk up to ``arrive_distance_m`` in front of the board that names the goal, and stop there."""
+        leg = self._leg
+        assert leg is not None and leg.arrival is not None
+        sign = leg.arrival
+        normal = np.asarray(sign.normal[:2], dtype=np.float64)
+        spot = sign.position[:2] + self.config.arrive_distance_m * normal / max(float(np.linalg.norm(normal)), 1e-9)
+        m = self._travel(spot, tolerance_m=0.3)
+        left = float(np.linalg.norm(spot - self.robot.pose().xy))
+        return State.DONE, (f"arrived: stopped {left:.1f} m from the spot {self.config.arrive_distance_m:.1f} m in front "
+                            f"of the board naming {self.goal!r}" + (" (bumped)" if m.bumped else ""))

@@ -6,8 +6,12 @@ search fails (no unread sign found within its advances, or a dead end), the robo
 (:mod:`.backtrack`): back along its own trail to the last junction's hub, then on along the
 next-best candidate there, and a new leg searches from it; when every branch there has been
 tried, it goes back one junction further, and so on to the first. Each return to a junction
-is logged in the record's ``backtracks``. The episode ends when ``at_destination`` says so
-(success), when a leg fails with nothing left to try (the goal on no sign that could be
+is logged in the record's ``backtracks``. The episode ends when the robot decides it has
+arrived: a sign it reads names the goal on a "you are here" line, and it walks up to that
+board and stops (``ARRIVE``, :mod:`.active`); whether that is the right place is for whoever
+placed the robot to judge. With ``at_destination`` (an oracle, e.g. the simulator's word)
+the episode ends instead when it says so, and reading does not stop the robot. It also ends
+when a leg fails with nothing left to try (the goal on no sign that could be
 found, every branch of every junction tried, grounding failed), or when the leg, backtrack,
 time or step budget is spent (an honest give-up, with the reason).
 """
@@ -16,7 +20,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -54,7 +58,8 @@ class EpisodeResult:
     """The outcome of one episode.
 
     Attributes:
-        succeeded: The destination was reached.
+        arrived: The robot stopped, deciding it had arrived (with an ``at_destination``
+            oracle: the oracle said so).
         reason: Why the episode ended.
         legs: Legs run.
         signs_read: Signs parsed.
@@ -63,7 +68,7 @@ class EpisodeResult:
         record: Transitions, decisions, signs read, timings.
     """
 
-    succeeded: bool
+    arrived: bool
     reason: str
     legs: int
     signs_read: int
@@ -73,10 +78,21 @@ class EpisodeResult:
 
 
 def navigate(robot: Robot, goal: str, perception: Perception, parser: SignParser, reasoner: Any, *,
-             at_destination: Callable[[], bool], config: NavigateConfig | None = None,
+             at_destination: Callable[[], bool] | None = None, config: NavigateConfig | None = None,
              on_decision: Callable[[Grounding, SceneSign], None] | None = None) -> EpisodeResult:
-    """Follow signs to ``goal`` (see the module docstring)."""
+    """Follow signs to ``goal`` (see the module docstring).
+
+    Args:
+        at_destination: An oracle of arrival, asked between motions; None (the default): the
+            robot decides by reading.
+    """
     cfg = config or NavigateConfig()
+    if at_destination is not None:
+        cfg = replace(cfg, active=replace(cfg.active, arrive_by_reading=False))
+
+    def reached() -> bool:
+        return at_destination is not None and at_destination()
+
     record: dict[str, Any] = {"goal": goal, "backtracks": []}
     start = robot.time_s
     over_time = lambda: robot.time_s - start > cfg.max_time_s  # noqa: E731
@@ -88,7 +104,7 @@ def navigate(robot: Robot, goal: str, perception: Perception, parser: SignParser
         p = robot.pose().xy
         if not trail or float(np.linalg.norm(p - trail[-1])) >= 0.5:
             trail.append(p)
-        return at_destination() or over_time()
+        return reached() or over_time()
 
     def decided(g: Grounding, sign: SceneSign) -> None:
         nonlocal decided_at
@@ -104,13 +120,17 @@ def navigate(robot: Robot, goal: str, perception: Perception, parser: SignParser
     exhausted: list[JunctionChoice] = []
     heading = origin = None
     reason = f"leg budget ({cfg.max_legs}) spent"
+    stopped = False
     t0 = time.perf_counter()
     for _ in range(cfg.max_legs):
         can_backtrack = bool(choices) and len(record["backtracks"]) < cfg.max_backtracks
         agent.fail_at_dead_end = can_backtrack
         leg_start = robot.pose().xy
         leg = agent.run_leg(goal, heading_hint=heading, origin_xy=origin)
-        if at_destination():
+        if leg.arrived:
+            stopped, reason = True, leg.reason
+            break
+        if reached():
             reason = "destination reached"
             break
         if over_time():
@@ -127,8 +147,8 @@ def navigate(robot: Robot, goal: str, perception: Perception, parser: SignParser
                 if back is not None:
                     heading, origin = back
                     continue
-                if at_destination() or over_time():  # reached (or out of time) on the way back
-                    reason = "destination reached" if at_destination() else f"time budget ({cfg.max_time_s:.0f} s) spent"
+                if reached() or over_time():  # reached (or out of time) on the way back
+                    reason = "destination reached" if reached() else f"time budget ({cfg.max_time_s:.0f} s) spent"
                     break
                 tried = "; ".join(f"leg {c.leg}'s junction ({', '.join(c.tried)})" for c in exhausted)
                 reason = f"gave up: {leg.reason}; every branch tried at {tried}" if exhausted else f"gave up: {leg.reason}"
@@ -150,8 +170,8 @@ def navigate(robot: Robot, goal: str, perception: Perception, parser: SignParser
         heading = leg.heading_rad if leg.heading_rad is not None else robot.pose().yaw
         origin = None
     record["wall_s"] = round(time.perf_counter() - t0, 3)
-    succeeded = at_destination()
-    return EpisodeResult(succeeded=succeeded, reason=reason, legs=agent.legs,
+    arrived = reached() if at_destination is not None else stopped
+    return EpisodeResult(arrived=arrived, reason=reason, legs=agent.legs,
                          signs_read=len(record.get("signs_read", [])), time_s=round(robot.time_s - start, 3),
                          backtracks=len(record["backtracks"]), record=record)
 

@@ -25,7 +25,10 @@ floor is fused from every second depth pixel of its 640-pixel frames (a 10 cm vo
 
 
 class State(enum.StrEnum):
-    """States of the active SignScene state machine (``BACKTRACK``: the navigation loop's, between legs)."""
+    """States of the active SignScene state machine (``BACKTRACK``: the navigation loop's, between legs).
+
+    ``ARRIVE``: a sign read names the goal on a "you are here" line; the robot walks up to it and stops.
+    """
 
     SEARCH = "search"
     APPROACH = "approach"
@@ -33,6 +36,7 @@ class State(enum.StrEnum):
     EXPLORE = "explore"
     GROUND = "ground"
     GO = "go"
+    ARRIVE = "arrive"
     BACKTRACK = "backtrack"
     DONE = "done"
     FAILED = "failed"
@@ -64,6 +68,9 @@ class ActiveConfig:
         ambiguity_deg: ... and while the runner-up candidate's bearing error is within this
             of the chosen one's (the map cannot yet tell two branches apart).
         max_replans: Routes planned around bumped obstacles per motion before it gives up.
+        arrive_by_reading: A "you are here" line naming the goal ends the episode there (the
+            robot's own arrival); False leaves arrival to the caller's ``done`` (an oracle).
+        arrive_distance_m: Where the robot stops in front of the board that names its goal.
     """
 
     scan_steps: int = 8
@@ -81,6 +88,8 @@ class ActiveConfig:
     arrow_tolerance_deg: float = 25.0
     ambiguity_deg: float = 10.0
     max_replans: int = 4
+    arrive_by_reading: bool = True
+    arrive_distance_m: float = 1.0
 
 
 @dataclass(slots=True, kw_only=True)
@@ -94,7 +103,8 @@ class Perception:
 
 @dataclass(slots=True, kw_only=True)
 class LegResult:
-    """How one leg ended (``last_state``: the state it ended from)."""
+    """How one leg ended (``last_state``: the state it ended from; ``arrived``: the robot read
+    that it is at the goal and stopped, see :attr:`State.ARRIVE`)."""
 
     state: State
     reason: str
@@ -103,6 +113,7 @@ class LegResult:
     scene: SignScene | None = None
     heading_rad: float | None = None
     origin_xy: np.ndarray | None = None
+    arrived: bool = False
 
 
 @dataclass(slots=True)
@@ -120,4 +131,6 @@ class LegState:
     scene: SignScene | None = None
     origin: np.ndarray | None = None
     hub: np.ndarray | None = None
+    arrival: SceneSign | None = None
+    """The sign whose "you are here" line names the goal (set by PARSE, walked to by ARRIVE)."""
 

@@ -3,7 +3,9 @@
 Episode ``i`` of a benchmark with seed ``s`` runs in environment ``ENVS[i % 9]`` (or the one
 given), on a world seeded from ``(s, i)``, with the destination 2 to 4 signs away
 (:func:`~signscene.sim.nav_episode.episode_hops`). Records are appended to
-``episodes.jsonl`` as each episode finishes; ``summary.json`` aggregates them.
+``episodes.jsonl`` as each episode finishes; ``summary.json`` aggregates them and names what
+the robot perceived with and what the simulator supplied (``perception``, ``oracle``,
+``arrival``, see :func:`~signscene.sim.nav_episode.resolved_perception`).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import numpy as np
 
 from signscene.parallel import ordered_map
 from signscene.sim.dataset import ENV_ORDER
-from signscene.sim.nav_episode import EpisodeConfig, episode_hops, run_episode
+from signscene.sim.nav_episode import EpisodeConfig, episode_hops, resolved_perception, run_episode
 
 __all__ = ["episode_config", "run_navigate_bench", "summarize"]
 
@@ -106,6 +108,8 @@ def run_navigate_bench(episodes: int, seed: int, out_dir: str | Path, *, base: E
 
         for rec in ordered_map(_run_one, work, jobs):
             take(rec)
-    summary = {"seed": seed, "pipeline": "vlm" if base.vlm else "offline", "signs_detector": base.signs, **summarize(records)}
+    used = resolved_perception(base)
+    summary = {"seed": seed, "pipeline": "vlm" if base.vlm else "offline", "signs_detector": used["perception"]["signs"],
+               **used, **summarize(records)}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
     return summary

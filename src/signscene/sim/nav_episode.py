@@ -2,9 +2,21 @@
 
 :func:`run_episode` builds a :class:`~signscene.sim.nav_world.NavWorld`, puts a
 :class:`~signscene.sim.robot.SimRobot` at its start and runs
-:func:`signscene.robot.navigate.navigate` with the offline pipeline (or a VLM), sign boards
-from the OCR detector or the simulator's truth, structures and floor from the simulator's
-truth. It returns a JSON-ready record and can write the top-down trajectory plot, the
+:func:`signscene.robot.navigate.navigate` with the offline pipeline (or a VLM).
+
+By default everything the robot knows comes from its own perception: sign boards from the
+OCR detector, the floor from the ``seeded`` path segmenter, structures from the ``geometric``
+detector (registry backends, :mod:`signscene.perception.registry`), and it decides itself
+that it has arrived (it reads a "you are here" line naming the goal and stops at that board).
+The simulator only judges the stop afterwards: within
+:data:`~signscene.sim.nav_world.STOP_RADIUS_M` of the destination is success, anywhere else
+the failure "stopped at the wrong place". Simulator truth enters only through ``oracle``
+stages named explicitly (:data:`ORACLE_STAGES`): ``signs``, ``paths``, ``structures`` (the
+rendered instance masks, :mod:`signscene.sim.truth`) and ``arrival`` (the episode ends when
+the simulator says the robot is in the destination region, and reading does not stop it).
+Every record names the resolved backends (``perception``, ``oracle``, ``arrival``).
+
+It returns a JSON-ready record and can write the top-down trajectory plot, the
 sign-centric maps of each decision and each decision as a scenario in the SiGNgapore layout
 (:mod:`signscene.sim.nav_record`), which ``signscene bench`` grades.
 """
@@ -12,6 +24,7 @@ sign-centric maps of each decision and each decision as a scenario in the SiGNga
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,15 +34,37 @@ import numpy as np
 
 from signscene.errors import ConfigError
 from signscene.robot.active import Perception
-from signscene.robot.navigate import NavigateConfig, navigate
+from signscene.robot.navigate import EpisodeResult, NavigateConfig, navigate
 from signscene.sim.nav_record import DecisionRecorder
-from signscene.sim.nav_world import build_nav_world
+from signscene.sim.nav_world import STOP_RADIUS_M, build_nav_world
 from signscene.sim.robot import SimRobot, SimRobotConfig
 from signscene.sim.truth import SimTruthPathSegmenter, SimTruthSignDetector, SimTruthStructureDetector
 
-__all__ = ["EpisodeConfig", "run_episode", "episode_hops", "SIGN_DETECTORS"]
+__all__ = ["EpisodeConfig", "run_episode", "episode_hops", "ORACLE_STAGES", "parse_oracle", "resolved_perception",
+           "make_perception", "judge", "Verdict", "WRONG_PLACE"]
 
-SIGN_DETECTORS = ("sim-truth", "ocr")
+ORACLE_STAGES = ("signs", "paths", "structures", "arrival")
+"""What an episode can take from the simulator instead of perceiving or deciding it."""
+
+TRUTH = "sim-truth"
+"""The name outputs give a stage taken from the simulator (:mod:`signscene.sim.truth`)."""
+
+WRONG_PLACE = "stopped at the wrong place"
+"""The failure reason of a robot that decided it had arrived, farther than the stop radius from the destination."""
+
+
+def parse_oracle(text: str | None) -> tuple[str, ...]:
+    """``"arrival,signs"`` as stages in :data:`ORACLE_STAGES` order; ``""``/None: none.
+
+    >>> parse_oracle("arrival, signs")
+    ('signs', 'arrival')
+    """
+    names = {part.strip() for part in (text or "").split(",") if part.strip()}
+    unknown = sorted(names - set(ORACLE_STAGES))
+    if unknown:
+        raise ConfigError(f"unknown oracle stage(s) {', '.join(unknown)}; choose any of {', '.join(ORACLE_STAGES)}, "
+                          "comma separated (e.g. --oracle signs,paths,structures,arrival)")
+    return tuple(stage for stage in ORACLE_STAGES if stage in names)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -41,7 +76,13 @@ class EpisodeConfig:
         seed: World and noise seed.
         hops: Signs between the start and the destination.
         goal: Destination text given to the robot (None: the world's destination name).
-        signs: Sign detector: ``sim-truth`` (board masks only) or ``ocr``.
+        signs: Sign detector (a ``signs`` registry backend); reading is always the parser's.
+        paths: Path segmenter (a ``paths`` registry backend). ``seeded`` by default: on the
+            robot's views it finds the simulator's floor far more precisely than
+            ``geometric`` (which also takes lawns and floor beyond the walkways; README).
+        structures: Structure detector (a ``structures`` registry backend).
+        oracle: Stages taken from the simulator instead (:data:`ORACLE_STAGES`); a stage
+            named here overrides its backend above.
         vlm: VLM spec for parsing and reasoning; None: offline parser, geometric reasoner.
         vlm_options: ``create_vlm`` options (cache, replay).
         robot: Robot parameters.
@@ -52,7 +93,10 @@ class EpisodeConfig:
     seed: int = 0
     hops: int = 3
     goal: str | None = None
-    signs: str = "sim-truth"
+    signs: str = "ocr"
+    paths: str = "seeded"
+    structures: str = "geometric"
+    oracle: tuple[str, ...] = ()
     vlm: str | None = None
     vlm_options: dict[str, Any] | None = None
     robot: SimRobotConfig = SimRobotConfig()
@@ -98,15 +142,63 @@ def _pipeline(cfg: EpisodeConfig) -> tuple[Any, Any, _Counting | None]:
     return vlm_parser.VLMSignParser(vlm, prompts=vlm_parser.prompt_set("signscene")), VLMReasoner(vlm), vlm  # type: ignore[arg-type]
 
 
-def _sign_detector(name: str, robot: SimRobot) -> Any:
-    if name == "sim-truth":
-        return SimTruthSignDetector(robot)
-    if name == "ocr":
-        from signscene.perception import create
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Verdict:
+    """The simulator's judgement of an episode.
 
-        # One core, as the loop's timings claim; the text is read later, by the parser.
-        return create("signs", "ocr", num_threads=1)
-    raise ConfigError(f"unknown sign detector {name!r}; choose one of {', '.join(SIGN_DETECTORS)}")
+    Attributes:
+        succeeded: The robot is at the destination.
+        reason: ``"destination reached"``, :data:`WRONG_PLACE`, or the robot's own reason for
+            ending without deciding it had arrived (gave up, a budget spent).
+        stop_error_m: Distance from the robot's stop to the destination point (None: it did
+            not stop deciding it had arrived, or stopped in another junction).
+    """
+
+    succeeded: bool
+    reason: str
+    stop_error_m: float | None
+
+
+def judge(result: EpisodeResult, robot: SimRobot, *, oracle_arrival: bool) -> Verdict:
+    """Judge where ``robot`` ended ``result``: a stop within :data:`~signscene.sim.nav_world.STOP_RADIUS_M`
+    of the destination succeeds, elsewhere it is :data:`WRONG_PLACE`. With the arrival oracle
+    the episode succeeded when the oracle ended it (as the simulator's word is the arrival)."""
+    error = robot.stop_error_m() if result.arrived else math.inf
+    shown = round(error, 3) if math.isfinite(error) else None
+    if oracle_arrival or not result.arrived:
+        return Verdict(succeeded=result.arrived, reason=result.reason, stop_error_m=shown)
+    ok = error <= STOP_RADIUS_M
+    return Verdict(succeeded=ok, reason="destination reached" if ok else WRONG_PLACE, stop_error_m=shown)
+
+
+def resolved_perception(cfg: EpisodeConfig) -> dict[str, Any]:
+    """What the episode's outputs say it used: ``perception`` (backend per stage, ``sim-truth``
+    for an oracle stage), ``oracle`` (the stages taken from the simulator) and ``arrival``
+    (``reading``: the robot's own decision; ``oracle``: the simulator's word)."""
+    oracle = parse_oracle(",".join(cfg.oracle))
+    stages = {"signs": cfg.signs, "paths": cfg.paths, "structures": cfg.structures}
+    return {"perception": {k: TRUTH if k in oracle else v for k, v in stages.items()}, "oracle": list(oracle),
+            "arrival": "oracle" if "arrival" in oracle else "reading"}
+
+
+def _backend(role: str, name: str) -> Any:
+    from signscene.perception import create
+
+    if name in ("annotations", TRUTH):
+        raise ConfigError(f"--{role} {name!r} reads simulator truth; a live robot takes it only as an oracle: "
+                          f"use --oracle {role}")
+    # One core, as the loop's timings claim; the text is read later, by the parser.
+    return create(role, name, num_threads=1) if (role, name) == ("signs", "ocr") else create(role, name)
+
+
+def make_perception(cfg: EpisodeConfig, robot: SimRobot) -> Perception:
+    """The episode's per-frame backends: registry backends, or simulator truth for ``cfg.oracle`` stages."""
+    oracle = parse_oracle(",".join(cfg.oracle))
+    return Perception(
+        signs=SimTruthSignDetector(robot) if "signs" in oracle else _backend("signs", cfg.signs),
+        paths=SimTruthPathSegmenter(robot) if "paths" in oracle else _backend("paths", cfg.paths),
+        structures=SimTruthStructureDetector(robot) if "structures" in oracle else _backend("structures", cfg.structures),
+    )
 
 
 def run_episode(cfg: EpisodeConfig, *, out_dir: str | Path | None = None, record_dir: str | Path | None = None,
@@ -125,8 +217,8 @@ def run_episode(cfg: EpisodeConfig, *, out_dir: str | Path | None = None, record
     nav = build_nav_world(cfg.env, cfg.seed, hops=cfg.hops)
     robot = SimRobot(nav, np.random.default_rng([cfg.seed, 5]), cfg.robot)
     goal = cfg.goal if cfg.goal is not None else nav.destination
-    perception = Perception(signs=_sign_detector(cfg.signs, robot), paths=SimTruthPathSegmenter(robot),
-                            structures=SimTruthStructureDetector(robot))
+    used = resolved_perception(cfg)
+    perception = make_perception(cfg, robot)
     parser, reasoner, vlm = _pipeline(cfg)
     maps: list[tuple[int, np.ndarray]] = []
     recorder = DecisionRecorder(Path(record_dir), robot) if record_dir is not None else None
@@ -143,7 +235,8 @@ def run_episode(cfg: EpisodeConfig, *, out_dir: str | Path | None = None, record
 
     t0 = time.perf_counter()
     try:
-        result = navigate(robot, goal, perception, parser, reasoner, at_destination=robot.at_destination,
+        oracle_arrival = robot.at_destination if used["arrival"] == "oracle" else None
+        result = navigate(robot, goal, perception, parser, reasoner, at_destination=oracle_arrival,
                           config=cfg.navigate, on_decision=on_decision)
     finally:
         if recorder is not None:
@@ -151,12 +244,16 @@ def run_episode(cfg: EpisodeConfig, *, out_dir: str | Path | None = None, record
     wall = time.perf_counter() - t0
     # The robot's own computing: everything but simulating the world and waiting for the VLM.
     loop_s = wall - robot.simulator_s - (vlm.seconds if vlm else 0.0)
-    shortest = nav.shortest_path_m(clearance_m=cfg.robot.radius_m)
+    # The oracle ends an episode where its region begins; the robot's own stop is judged at the destination.
+    shortest = nav.shortest_path_m(clearance_m=cfg.robot.radius_m, region=used["arrival"] == "oracle")
     timing = result.record.get("timing", {})
+    verdict = judge(result, robot, oracle_arrival=used["arrival"] == "oracle")
     rec: dict[str, Any] = {
         "env": nav.env, "seed": cfg.seed, "hops": cfg.hops, "destination": nav.destination, "goal": goal,
-        "signs_detector": cfg.signs, "pipeline": "vlm" if cfg.vlm else "offline",
-        "succeeded": result.succeeded, "reason": result.reason, "legs": result.legs, "signs_read": result.signs_read,
+        "signs_detector": used["perception"]["signs"], "pipeline": "vlm" if cfg.vlm else "offline", **used,
+        "succeeded": verdict.succeeded, "reason": verdict.reason, "robot_reason": result.reason,
+        "stop_error_m": verdict.stop_error_m,
+        "legs": result.legs, "signs_read": result.signs_read,
         "backtracks": result.backtracks,
         "time_s": result.time_s, "path_m": round(robot.path_length_m, 3), "shortest_m": round(shortest, 3),
         "path_ratio": round(robot.path_length_m / shortest, 4) if shortest > 0 else None,
@@ -182,7 +279,7 @@ def run_episode(cfg: EpisodeConfig, *, out_dir: str | Path | None = None, record
             Image.fromarray(img).save(out / f"{name}_maps" / f"decision_{k:02d}.png")
         from signscene.sim.nav_plot import plot_episode
 
-        plot_episode(nav, robot, decision_poses, out / f"{name}.png", title=f"{nav.env} seed {cfg.seed}: {result.reason}")
+        plot_episode(nav, robot, decision_poses, out / f"{name}.png", title=f"{nav.env} seed {cfg.seed}: {verdict.reason}")
         (out / f"{name}.json").write_text(json.dumps(rec, indent=1, sort_keys=True) + "\n", encoding="utf-8")
     return rec
 
