@@ -112,3 +112,17 @@ def test_a_list_symbol_at_the_far_edge_of_its_panel(parser: OfflineSignParser) -
     board = paint_board((), groups, family=get_family("mall_white"), layout=L.GROUPED, row_px=48)
     right, total, got, want = _read(parser, board)
     assert right == total, (got, want)
+
+
+def test_symbols_are_not_paired_across_a_panel_divider(parser: OfflineSignParser) -> None:
+    """Two panels whose rows do not line up (names wrapped on the right): a symbol at the
+    right end of a left-panel row goes with that row's text, not with the nearer text just
+    across the divider."""
+    groups = [(I.TRAVELATOR, ["Dental Suite @L3"]), (I.BACKWARDS, ["Stalls 9 to 35"]), (I.FORWARD_RIGHT, ["Bays 1 to 6"]),
+              (I.LEFT, ["Nursing Room"]), (I.UP_STAIRS, ["Levels 3 to 6"]), (I.RIGHT, ["Annex H Eye Centre Lounge"]),
+              (I.FORWARD, ["Specialist Centre @L7"]), (I.LIFT, ["To Carpark B1/B3"])]
+    board = paint_board((), groups, family=get_family("mall_white"), layout=L.PANELS, row_px=48)
+    result = parser.parse(board.image)
+    got = {(c.location.upper(), c.instruction) for c in result.cues}
+    for name, instr in (("STALLS 9 TO 35", I.BACKWARDS), ("BAYS 1 TO 6", I.FORWARD_RIGHT), ("NURSING ROOM", I.LEFT)):
+        assert (name, instr) in got, got

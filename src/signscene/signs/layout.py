@@ -42,8 +42,8 @@ __all__ = ["LayoutEntry", "SignLayout", "analyse_layout"]
 
 _TALL = 1.0
 """A symbol found on the whole board is at least this many text heights on its long side."""
-_SMALL, _SMALL_SCORE = 0.8, 0.9
-"""... or at least 0.8 of one, named with a probability of at least 0.9 (see below)."""
+_SMALL, _SMALL_SCORE = 0.7, 0.9
+"""... or at least 0.7 of one, named with a probability of at least 0.9 (see below)."""
 _TALL_MAX = 9.0
 """... and at most this many (larger ink is a panel, a picture or the board's frame)."""
 _TALL_ASPECT = 0.3
@@ -241,7 +241,7 @@ def analyse_row(
     if contrast < MIN_CONTRAST:
         return None
     ink = board + _ink_axis(lab[y0:y1][core_y, core_x], board)
-    blobs, labels = find_blobs(mask, h)
+    blobs, labels, dividers = find_blobs(mask, h)
     blobs = [b for b in blobs if not any(_inside(b, y0, e) for e in exclude)]
     segments = []
     for seg in split_segments(blobs, h):
@@ -253,7 +253,7 @@ def analyse_row(
                 continue  # specks: noise, or what is left of a frame
             text = []
         segments.append(Segment(text=text, symbol=match, symbol_blobs=group))
-    return Row(y0=y0, y1=y1, height=h, segments=tuple(pair_segments(segments)), board=board, ink=ink)
+    return Row(y0=y0, y1=y1, height=h, segments=tuple(pair_segments(segments, dividers)), board=board, ink=ink)
 
 
 def _ink_axis(inner: np.ndarray, board: np.ndarray) -> np.ndarray:

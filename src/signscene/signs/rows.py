@@ -160,8 +160,9 @@ def row_mask(lab: np.ndarray, core: tuple[slice, slice]) -> tuple[np.ndarray, np
     return mask, board, contrast
 
 
-def find_blobs(mask: np.ndarray, h: float) -> tuple[list[Blob], np.ndarray]:
-    """Blobs that may be glyphs or symbol parts, left to right.
+def find_blobs(mask: np.ndarray, h: float) -> tuple[list[Blob], np.ndarray, list[float]]:
+    """Blobs that may be glyphs or symbol parts, left to right, their label image, and the
+    x of the upright lines through the band (frames, dividers between panels).
 
     Dropped: specks; frame lines (tall and thin) and everything beyond the outermost ones
     near the band's ends (the board's border and what lies outside it); anything running
@@ -197,7 +198,7 @@ def find_blobs(mask: np.ndarray, h: float) -> tuple[list[Blob], np.ndarray]:
     right_edge = min((x0 for x0, x1 in frames if x0 > 0.85 * band_w), default=band_w)
     blobs = [b for b in blobs if b.x0 >= left_edge and b.x1 <= right_edge]
     blobs.sort(key=lambda b: b.x0)
-    return blobs, labels
+    return blobs, labels, [(x0 + x1) / 2 for x0, x1 in frames]
 
 
 def is_sliver(blob: Blob, h: float) -> bool:
@@ -335,9 +336,10 @@ def symbol_match(
     return match
 
 
-def pair_segments(segments: list[Segment]) -> list[Segment]:
+def pair_segments(segments: list[Segment], dividers: Sequence[float] = ()) -> list[Segment]:
     """Give text-only segments of a row the symbol-only segments nearest to them (closest
-    pairs first), so a symbol set apart from its text (symbols on the right) finds it."""
+    pairs first), so a symbol set apart from its text (symbols on the right) finds it; never
+    across a divider (an upright line between two panels: at ``dividers``, x)."""
     lone = [j for j, s in enumerate(segments) if s.symbol is not None and not s.text]
     texts = [i for i, s in enumerate(segments) if s.text and s.symbol is None]
     if not lone or not texts:
@@ -347,6 +349,9 @@ def pair_segments(segments: list[Segment]) -> list[Segment]:
         tx0, _, tx1, _ = union(segments[i].text)
         for j in lone:
             sx0, _, sx1, _ = union(segments[j].symbol_blobs)
+            lo, hi = min(tx1, sx1), max(tx0, sx0)
+            if any(lo < x < hi for x in dividers):
+                continue
             pairs.append((max(sx0 - tx1, tx0 - sx1, 0), i, j))
     pairs.sort()
     taken_text: set[int] = set()

@@ -332,12 +332,13 @@ def name_step(steps: Sequence[float], row_pitch: float, *, ruled: Sequence[float
         return row_pitch
     s = np.sort(np.asarray(steps, np.float64))
     if len(s) >= 2:
-        # The split into a lower and an upper cluster that best separates them (Otsu).
-        k = max(range(1, len(s)), key=lambda k: k * (len(s) - k) * (s[k:].mean() - s[:k].mean()) ** 2)
-        lo, hi = s[:k], s[k:]
-        apart = hi.mean() >= _CLUSTERS * lo.mean() and hi[0] >= 1.1 * lo[-1]
-        if apart and (len(hi) >= 2 or hi[0] >= 1.3 * lo[-1]):
-            return float(np.median(hi))
+        # Splits into a lower and an upper cluster, the one that best separates them first
+        # (Otsu); the first whose clusters stand apart.
+        for k in sorted(range(1, len(s)), key=lambda k: -k * (len(s) - k) * (s[k:].mean() - s[:k].mean()) ** 2):
+            lo, hi = s[:k], s[k:]
+            apart = hi.mean() >= _CLUSTERS * lo.mean() and hi[0] >= 1.1 * lo[-1]
+            if apart and (len(hi) >= 2 or hi[0] >= 1.3 * lo[-1]):
+                return float(np.median(hi))
     median = float(np.median(s))
     if ruled and text_h > 0.0 and median <= _TOUCH * text_h:
         return max(median, float(np.median(np.asarray(ruled, np.float64))))
