@@ -104,3 +104,14 @@ def test_arrows_read_as_text_are_dropped_from_the_ends_of_a_line() -> None:
     assert strip_symbol_tokens("EXIT 7") == "EXIT 7"  # a digit in a name stays
     assert strip_symbol_tokens("A > B") == "A > B"  # only the ends are symbols
     assert strip_symbol_tokens("->") == ""
+
+
+def test_ocr_confusions_of_o_and_zero_and_at_are_undone() -> None:
+    from signscene.signs.text import strip_symbol_tokens
+
+    assert strip_symbol_tokens("PRAYER R00M B1/B4") == "PRAYER ROOM B1/B4"
+    assert strip_symbol_tokens("Ro0m 1O1") == "Room 101"
+    assert strip_symbol_tokens("LIBRARY ©L2") == "LIBRARY @L2"
+    # Codes and numbers are kept as read.
+    assert strip_symbol_tokens("LEVEL B0, EXIT 10") == "LEVEL B0, EXIT 10"
+    assert strip_symbol_tokens("GATE O") == "GATE O"

@@ -102,23 +102,36 @@ _OCR_AT = re.compile(r"[\u00a9\u00ae](?=[A-Za-z0-9])")
 _SYMBOL_TOKEN = re.compile(r"^(?:[<>^=~\-\u2190-\u21ff\u27f0-\u27ff\u2900-\u297f\u2b00-\u2bff\u203a\u2039\u00bb\u00ab]+|v)$")
 
 
+def _zero_or_o(word: str) -> str:
+    letters = sum(ch.isalpha() and ch not in "Oo" for ch in word)
+    digits = sum(ch.isdigit() and ch != "0" for ch in word)
+    if "0" in word and digits == 0 and letters >= 2:
+        return word.replace("0", "O" if word.isupper() or not any(ch.islower() for ch in word) else "o")
+    if ("O" in word or "o" in word) and digits + word.count("0") >= 1 and letters == 0:
+        return word.replace("O", "0").replace("o", "0")
+    return word
+
+
 def strip_symbol_tokens(text: str) -> str:
     """Drop the words at either end of an OCR line that are an arrow read as text.
 
     A recogniser reads arrows as ``>``, ``<``, ``^``, ``->``, ``v``, ``»`` or an arrow
     character; such a token at the start or end of a line is never part of a place name.
     It also reads the "@" of a level ("@L2") as "©" or "®", which a place name never has
-    before a letter or digit.
+    before a letter or digit, and confuses "O" and "0": a "0" in a word of two or more
+    letters and no other digit is an "O" ("R00M"), an "O" among digits only is a "0" ("2O").
 
     Example:
         >>> strip_symbol_tokens("-> TOWER C ^")
         'TOWER C'
         >>> strip_symbol_tokens("LIBRARY ©L2")
         'LIBRARY @L2'
+        >>> strip_symbol_tokens("R00MS 2O TO 3O, B0")
+        'ROOMS 20 TO 30, B0'
         >>> strip_symbol_tokens("EXIT 7")
         'EXIT 7'
     """
-    words = _OCR_AT.sub("@", text).split()
+    words = [_zero_or_o(w) for w in _OCR_AT.sub("@", text).split()]
     while words and _SYMBOL_TOKEN.match(words[0]):
         words.pop(0)
     while words and _SYMBOL_TOKEN.match(words[-1]):
