@@ -72,7 +72,7 @@ MULTI_PART_SYMBOLS: frozenset[Instruction] = frozenset(
 )
 """Symbols that may be drawn in several separate pieces; an arrow is one connected shape."""
 
-BROKEN_SCORE = 0.9
+BROKEN_SCORE = 0.75
 """Lowest probability at which a shape in several pieces is taken for a one-piece symbol."""
 
 _WEIGHTS = "symbols.npz"
@@ -263,7 +263,7 @@ class SymbolClassifier:
         """The symbol a shape drawn in ``pieces`` separate parts shows.
 
         Several pieces are a pictogram (:data:`MULTI_PART_SYMBOLS`) unless the classifier is
-        sure (probability >= :data:`BROKEN_SCORE`) of another symbol: an arrow broken apart
+        sure (probability >= :data:`BROKEN_SCORE`, 0.75) of another symbol: an arrow broken apart
         by blur or by thresholding a thin outline.
         """
         probs = self.probabilities([mask])[0]
