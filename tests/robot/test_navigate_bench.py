@@ -41,7 +41,8 @@ def _strip(rec: dict) -> dict:
 
 def test_bench_writes_episodes_and_summary_and_jobs_do_not_change_results(tmp_path, capsys):
     # Oracle perception and arrival (fast, deterministic); the defaults are tested in test_nav_perception.py.
-    args = ["-q", "navigate-bench", "--episodes", "2", "--seed", "1", "--env", "mall_c", "--oracle", "signs,paths,structures,arrival"]
+    # campus, seed 1: two short episodes (about 25 s each); mall_c now has a long dead-end search.
+    args = ["-q", "navigate-bench", "--episodes", "2", "--seed", "1", "--env", "campus", "--oracle", "signs,paths,structures,arrival"]
     assert main([*args, "--out", str(tmp_path / "a")]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert main([*args, "--out", str(tmp_path / "b"), "--jobs", "2"]) == 0
