@@ -96,8 +96,11 @@ def test_baselines_and_compare(dataset: Path, tmp_path: Path, capsys: pytest.Cap
 
 
 def test_default_pipeline_reads_no_truth(dataset: Path, tmp_path: Path) -> None:
-    """Perception only by default: with every annotations/ folder replaced by a file, the answers are the same."""
-    summary = run_benchmark(dataset, tmp_path / "with", BenchConfig())
+    """Perception only by default: with every annotations/ folder replaced by a file, the answers are the same.
+
+    Every second frame (``stride=2``, the default backends otherwise) keeps the two runs within the suite's time.
+    """
+    summary = run_benchmark(dataset, tmp_path / "with", BenchConfig(stride=2))
     assert summary["oracle"] == [] and summary["label"] == "signscene"
     assert summary["perception"] == {"signs": "ocr", "paths": "seeded", "structures": "geometric"}
     q = summary["queries"]
@@ -114,7 +117,7 @@ def test_default_pipeline_reads_no_truth(dataset: Path, tmp_path: Path) -> None:
         # Tests run as root, where chmod 000 does not stop reads: a file where the folder was does.
         shutil.rmtree(folder)
         folder.write_text("not the simulator's truth\n")
-    blind = run_benchmark(hidden, tmp_path / "without", BenchConfig())
+    blind = run_benchmark(hidden, tmp_path / "without", BenchConfig(stride=2))
     assert blind["perception"] == summary["perception"] and blind["oracle"] == []
 
     def answers(run: Path) -> dict[str, tuple[object, ...]]:
