@@ -139,3 +139,17 @@ def test_queries_ask_only_for_places_on_signs_the_recording_reads(dataset: Path)
                     seen[board.id] = seen.get(board.id, 0) + 1
         for q in ann.queries:
             assert seen.get(q.sign_id, 0) >= 2, (n, q.destination, q.sign_id, seen)
+
+
+def test_recording_at_a_frame_rate_writes_jpeg_frames_at_that_rate(tmp_path: Path) -> None:
+    from signscene.sim.generate import generate_world
+    from signscene.sim.record import record_scenario
+
+    world = generate_world("campus", 5)
+    config = RecordConfig(width=96, height=72, fps=10.0, seconds=0.5, image_format="jpg")
+    recorded = record_scenario(world, tmp_path / "S1", seed=5, config=config)
+    scenario = open_scenario(tmp_path / "S1")
+    assert recorded.frames == len(scenario) == 6  # 0.0, 0.1, ..., 0.5 s
+    np.testing.assert_allclose(np.diff(scenario.timestamps), 0.1, atol=1e-6)
+    assert sorted(p.suffix for p in (tmp_path / "S1" / "images").iterdir()) == [".jpg"] * 6
+    assert scenario[0].rgb.shape == (72, 96, 3)

@@ -58,11 +58,12 @@ def read_rgb(path: str | Path, *, data: bytes | None = None) -> np.ndarray:
 
 
 def write_rgb(path: str | Path, rgb: np.ndarray) -> None:
-    """Write (H, W, 3) uint8 RGB to PNG (or JPEG by suffix)."""
+    """Write (H, W, 3) uint8 RGB to PNG (or JPEG at quality 95 by suffix)."""
     path = Path(path)
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
         raise DataError(f"rgb must be (H, W, 3) uint8, got {rgb.shape} {rgb.dtype}", path=path)
-    if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
+    params = [cv2.IMWRITE_JPEG_QUALITY, 95] if path.suffix.lower() in (".jpg", ".jpeg") else []
+    if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), params):
         raise DataError("could not write image", path=path)
 
 

@@ -77,6 +77,10 @@ class RecordConfig:
         image_noise: standard deviation of RGB noise, 0..255 scale.
         max_options: options per query (the benchmark uses four).
         option_depth_m: how far into a path branch its option point lies.
+        fps: record at this frame rate instead (``frames`` is then ignored): the hand-held
+            walk as a phone films it, with no final walk to the query view.
+        seconds: with ``fps``, stop after this long (None: the whole walk).
+        image_format: ``"png"`` or ``"jpg"`` (quality 95, as phone apps write).
     """
 
     width: int = 640
@@ -90,12 +94,17 @@ class RecordConfig:
     option_depth_m: float = 0.0
     query_walk_frames: int = 6
     walk_speed_m_s: float = 1.0
+    fps: float | None = None
+    seconds: float | None = None
+    image_format: str = "png"
 
     def __post_init__(self) -> None:
         if self.depth not in ("lidar", "dense"):
             raise ConfigError(f"depth must be 'lidar' or 'dense', got {self.depth!r}")
         if self.frames < 2 or self.width < 16 or self.height < 16:
             raise ConfigError(f"need at least 2 frames of at least 16x16, got {self.frames} of {self.width}x{self.height}")
+        if self.fps is not None and not self.fps > 0 or self.seconds is not None and not self.seconds > 0:
+            raise ConfigError(f"fps and seconds must be positive, got {self.fps} and {self.seconds}")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -301,16 +310,21 @@ def record_scenario(world: World, out_dir: str | Path, *, seed: int, config: Rec
     renderer = Renderer(world)
     lidar = LidarModel()
     points = option_points(world, depth_m=cfg.option_depth_m)
-    # The recording ends by walking to a view of the whole junction, where the query is asked.
-    walk = max(1, min(cfg.query_walk_frames, cfg.frames - 2))
-    times = path.frame_times(cfg.frames - walk)
-    true_poses = path.poses_at(times)
-    query_pose = _query_view(world, renderer, k, points, QUERY_VIEW_HEIGHT_M)
-    walk_poses = _walk_to(true_poses[-1], query_pose, walk)
-    dist = float(np.linalg.norm(query_pose[:3, 3] - true_poses[-1, :3, 3]))
-    step = max(dist / cfg.walk_speed_m_s, 2.0) / walk
-    times = np.concatenate([times, times[-1] + step * np.arange(1, walk + 1)])
-    true_poses = np.concatenate([true_poses, walk_poses])
+    if cfg.fps is not None:
+        end = path.duration_s if cfg.seconds is None else min(cfg.seconds, path.duration_s)
+        times = np.arange(max(2, int(np.floor(end * cfg.fps + 1e-9)) + 1)) / cfg.fps
+        true_poses = path.poses_at(times)
+    else:
+        # The recording ends by walking to a view of the whole junction, where the query is asked.
+        walk = max(1, min(cfg.query_walk_frames, cfg.frames - 2))
+        times = path.frame_times(cfg.frames - walk)
+        true_poses = path.poses_at(times)
+        query_pose = _query_view(world, renderer, k, points, QUERY_VIEW_HEIGHT_M)
+        walk_poses = _walk_to(true_poses[-1], query_pose, walk)
+        dist = float(np.linalg.norm(query_pose[:3, 3] - true_poses[-1, :3, 3]))
+        step = max(dist / cfg.walk_speed_m_s, 2.0) / walk
+        times = np.concatenate([times, times[-1] + step * np.arange(1, walk + 1)])
+        true_poses = np.concatenate([true_poses, walk_poses])
     stored = apply_drift(true_poses, DriftModel(), np.random.default_rng([seed, 2])) if cfg.drift else true_poses
     effects = _Effects(world, level, path, times, true_poses, k, np.random.default_rng([seed, 11])) \
         if level.has_effects else None
@@ -318,7 +332,7 @@ def record_scenario(world: World, out_dir: str | Path, *, seed: int, config: Rec
     readable: dict[int, int] = {}
     best: tuple[int, int, dict[int, tuple[float, float]]] | None = None
     annotations = AnnotationWriter(out_dir)
-    with ScenarioWriter(out_dir, intrinsics=k) as writer:
+    with ScenarioWriter(out_dir, intrinsics=k, image_format=cfg.image_format) as writer:
         for i, (t, pose, pose_stored) in enumerate(zip(times, true_poses, stored, strict=True)):
             if effects is None:
                 res = renderer.render(k, pose, rng=rng if cfg.image_noise > 0 else None, noise_sigma=cfg.image_noise)
@@ -363,7 +377,7 @@ def record_scenario(world: World, out_dir: str | Path, *, seed: int, config: Rec
     annotations.write_instances(env_type=world.env.value, instances=instances, world=world.to_json_dict(), queries=queries)
     if effects is not None:
         effects.write(out_dir / "annotations" / "effects.json")
-    return RecordedScenario(path=out_dir, frames=cfg.frames, query_frame=query_frame, queries=tuple(queries),
+    return RecordedScenario(path=out_dir, frames=len(times), query_frame=query_frame, queries=tuple(queries),
                             option_branches=option_branches)
 
 

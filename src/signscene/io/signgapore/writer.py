@@ -19,8 +19,9 @@ __all__ = ["ScenarioWriter"]
 class ScenarioWriter:
     """Write a scenario in the SiGNgapore layout, one frame at a time.
 
-    ``write`` then :func:`open_scenario` round-trips frames (PNG), poses (to float64
-    precision), intrinsics, IMU, and the query; depth to the millimetre.
+    ``write`` then :func:`open_scenario` round-trips frames (PNG; ``image_format="jpg"``
+    writes JPEG at quality 95, as phone apps do, smaller and faster to read but lossy), poses
+    (to float64 precision), intrinsics, IMU, and the query; depth to the millimetre.
 
     Example:
         >>> with ScenarioWriter(path, intrinsics=k) as w:  # doctest: +SKIP
@@ -34,10 +35,14 @@ class ScenarioWriter:
         *,
         intrinsics: Intrinsics,
         depth_format: str = "png",
+        image_format: str = "png",
         camera_convention: CameraConvention | str = CameraConvention.OPENCV,
     ) -> None:
         if depth_format not in ("png", "npy"):
             raise DataError(f"depth_format must be 'png' or 'npy', got {depth_format!r}")
+        if image_format not in ("png", "jpg"):
+            raise DataError(f"image_format must be 'png' or 'jpg', got {image_format!r}")
+        self.image_format = image_format
         self.root = Path(root)
         self.intrinsics = intrinsics
         self.depth_format = depth_format
@@ -70,7 +75,7 @@ class ScenarioWriter:
         elif has_depth != self._has_depth:
             raise DataError("either every frame has depth or none does", field="depth")
         name = f"{frame.index:06d}"
-        imio.write_rgb(self.root / "images" / f"{name}.png", frame.rgb)
+        imio.write_rgb(self.root / "images" / f"{name}.{self.image_format}", frame.rgb)
         if frame.depth is not None:
             imio.write_depth(self.root / "depth" / f"{name}.{self.depth_format}", frame.depth)
         if frame.confidence is not None:
