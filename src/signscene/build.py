@@ -70,6 +70,7 @@ def build_scene(
         scenario=str(scenario.root),
         frames_total=len(scenario),
         stride=config.stride,
+        keyframes=pipe.keyframe_summary(),
         oracle=pipe.oracle,
         timings_s={k: round(v, 4) for k, v in timings.items()},
         failures=pipe.failures + list(provenance.get("failures", [])),

@@ -32,6 +32,7 @@ import numpy as np
 
 from signscene.errors import ConfigError, DataError, SignSceneError
 from signscene.fuse import FusionConfig, SceneBuilder
+from signscene.fuse.keyframes import KeyframeConfig, KeyframeSelector
 from signscene.map.scene import SceneSign, SignParse, SignScene, SignView
 from signscene.perception import registry
 from signscene.reason.ground import Grounding, Reasoner, ground
@@ -63,6 +64,9 @@ class BuildConfig:
         masks: mask refiner name (e.g. ``"sam2"``) applied to the sign and structure
             detections, or None to keep the detectors' own masks.
         stride: use every n-th frame.
+        keyframes: which frames get the full perception pass; the others only track the
+            boards already fused (:mod:`signscene.fuse.keyframes`). On by default;
+            ``KeyframeConfig(enabled=False)`` runs every backend on every frame.
         fusion: fusion parameters.
         backend_options: extra keyword options per role, e.g. ``{"signs": {"min_score": 0.5}}``.
     """
@@ -73,6 +77,7 @@ class BuildConfig:
     depth: str | None = None
     masks: str | None = None
     stride: int = 1
+    keyframes: KeyframeConfig = field(default_factory=KeyframeConfig)
     fusion: FusionConfig = field(default_factory=FusionConfig)
     backend_options: dict[str, dict[str, Any]] = field(default_factory=dict)
 
@@ -97,7 +102,7 @@ def resolve_structures(name: str | None) -> str | None:
 
 _ROLES = ("signs", "structures", "paths", "depth", "masks")
 
-STAGES = ("read", "depth", "signs", "structures", "paths", "masks", "fuse", "parse")
+STAGES = ("read", "keyframes", "depth", "signs", "structures", "paths", "masks", "track", "fuse", "parse")
 """The stages timed in ``provenance["timings_s"]``, in pipeline order."""
 
 
@@ -168,6 +173,7 @@ class Pipeline:
         failures: ``{"stage", "frame", "message"}`` of every frame that failed, in order.
         timings_s: seconds spent per stage (:data:`STAGES`).
         frames_added: frames passed to :meth:`add`.
+        tracked_frames: frames that were not keyframes (boards tracked, no backend run).
     """
 
     def __init__(
@@ -203,6 +209,8 @@ class Pipeline:
             role: "given" if role in given else (names[role] or absent[role]) for role in _ROLES
         }
         self._builder = SceneBuilder(cfg.fusion, backends=self.backends)
+        self._keyframes = KeyframeSelector(cfg.keyframes)
+        self.tracked_frames = 0
         self._parser = parser
         self._reasoner = reasoner
         self._views: dict[int, Frame] = {}
@@ -234,12 +242,24 @@ class Pipeline:
 
         Returns the frame's sign detections (a robot servoing to a board needs them);
         ``detect_signs=False`` skips the sign detector (a scan for floor and structures).
+        A frame that is not a keyframe (``config.keyframes``) runs no backend: the boards
+        already fused are projected into it and returned as ``"tracked"`` detections.
         """
         self.frames_added += 1
         signs: list[Detection] = []
         t = self.timings_s
-        stage = "depth"
+        with timed("keyframes", into=t):
+            keyframe = self._keyframes.is_keyframe(frame)
+        stage = "track" if not keyframe else "depth"
         try:
+            if not keyframe:
+                self.tracked_frames += 1
+                with timed("track", into=t):
+                    if self.config.keyframes.track_signs:
+                        signs = self._builder.predict_signs(frame)
+                    self._builder.add(frame, tracked_signs=signs)
+                self._keep_view(frame)
+                return signs
             with timed("depth", into=t):
                 depth = self._depth.estimate_depth(frame).depth if self._depth is not None else None
             stage = "signs"
@@ -261,13 +281,16 @@ class Pipeline:
                 self._builder.add(frame, signs=signs, structures=structures, path_mask=path_mask, depth=depth)
         except SignSceneError as exc:
             self.record_failure(stage, frame.index, exc)
+        self._keep_view(frame)
+        return signs
+
+    def _keep_view(self, frame: Frame) -> None:
         if self.keep_views:
             wanted = self._builder.view_frame_ids()
             if frame.index in wanted:
                 self._views[frame.index] = frame
             for index in [i for i in self._views if i not in wanted]:
                 del self._views[index]
-        return signs
 
     def extend(self, frames: FrameSource, *, on_frame: Callable[[int], None] | None = None) -> None:
         """:meth:`add` every ``config.stride``-th frame of ``frames``; ``on_frame(n)`` after each."""
@@ -289,6 +312,14 @@ class Pipeline:
             done += 1
             if on_frame is not None:
                 on_frame(done)
+
+    def keyframe_summary(self) -> dict[str, Any]:
+        """``{"enabled", "frames", "keyframes", "deferred_blurred", "tracked_frames"}`` so far."""
+        sel = self._keyframes
+        return {
+            "enabled": self.config.keyframes.enabled, "frames": self.frames_added, "keyframes": sel.keyframes,
+            "deferred_blurred": sel.deferred, "tracked_frames": self.tracked_frames,
+        }
 
     def record_failure(self, stage: str, frame_index: int, exc: SignSceneError) -> None:
         """Record that ``stage`` failed on a frame (or raise ``exc`` when strict)."""
@@ -340,6 +371,7 @@ class Pipeline:
         provenance = dict(scene.provenance)
         provenance.update(
             stride=self.config.stride,
+            keyframes=self.keyframe_summary(),
             oracle=self.oracle,
             timings_s={k: round(v, 4) for k, v in self.timings_s.items()},
             failures=list(self.failures) + list(provenance.get("failures", [])),

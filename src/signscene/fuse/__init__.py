@@ -21,12 +21,15 @@ are counted in ``provenance["skipped"]``, never raised.
 
 Modules: :mod:`~signscene.fuse.config` (:class:`FusionConfig`), :mod:`~signscene.fuse.fitting`
 (board plane, gravity-aligned box), :mod:`~signscene.fuse.voxels` (sparse voxel hit counts),
-:mod:`~signscene.fuse.tracks` (sign and structure tracks, merging duplicates and fragments) and
-:mod:`~signscene.fuse.builder` (:class:`SceneBuilder`).
+:mod:`~signscene.fuse.tracks` (sign and structure tracks, merging duplicates and fragments),
+:mod:`~signscene.fuse.keyframes` (:class:`KeyframeConfig`: which frames of a stream get the full
+perception pass; the others track the fused boards) and :mod:`~signscene.fuse.builder`
+(:class:`SceneBuilder`).
 """
 
 from signscene.fuse.builder import SceneBuilder
 from signscene.fuse.config import FusionConfig
 from signscene.fuse.fitting import fit_plane_ransac, oriented_box_gravity
+from signscene.fuse.keyframes import KeyframeConfig, KeyframeSelector
 
-__all__ = ["FusionConfig", "SceneBuilder", "fit_plane_ransac", "oriented_box_gravity"]
+__all__ = ["FusionConfig", "KeyframeConfig", "KeyframeSelector", "SceneBuilder", "fit_plane_ransac", "oriented_box_gravity"]

@@ -63,6 +63,7 @@ class SceneBuilder:
         structures: list[Detection] = (),  # type: ignore[assignment]
         path_mask: np.ndarray | None = None,
         depth: np.ndarray | None = None,
+        tracked_signs: list[Detection] = (),  # type: ignore[assignment]
     ) -> None:
         """Fuse one frame's observations.
 
@@ -73,6 +74,8 @@ class SceneBuilder:
             path_mask: (H, W) bool traversable pixels at the RGB resolution.
             depth: (H, W) float32 metres at the RGB resolution from a depth estimator; when
                 None, the frame's own (possibly lower-resolution) depth is used.
+            tracked_signs: boards predicted from the pose (:meth:`predict_signs`) instead of
+                detected; they add views and geometry but do not confirm a sign.
         """
         self.frames += 1
         depth_m, k = self._depth_for(frame, depth)
@@ -81,6 +84,11 @@ class SceneBuilder:
             return
         scale = (depth_m.shape[1] / frame.intrinsics.width, depth_m.shape[0] / frame.intrinsics.height)
         observations = [o for o in (self._sign_observation(frame, d, depth_m, k, scale) for d in signs) if o is not None]
+        for det in tracked_signs:
+            obs = self._sign_observation(frame, det, depth_m, k, scale)
+            if obs is not None:
+                obs.tracked = True
+                observations.append(obs)
         self._associate_signs(observations)
         for det in sorted(structures, key=lambda d: (d.label, d.box_xyxy)):
             self._add_structure(frame, det, depth_m, k, scale)
@@ -91,6 +99,71 @@ class SceneBuilder:
         """Recording numbers of the frames among some sign's best views so far (what parsing
         reads; a stream can drop every other frame)."""
         return {view.frame_index for track in self._signs for view, _ in track.views}
+
+    def predict_signs(self, frame: Frame, depth: np.ndarray | None = None) -> list[Detection]:
+        """The fused boards that ``frame`` sees, projected from its pose (no detector call).
+
+        A board is predicted when the sign detector has confirmed it
+        (``sign_min_observations``), its face is toward the camera within ``tau_angle_deg``
+        and ``tau_dist_m`` (views parsing could use), its whole rectangle projects inside the
+        image, and at least ``track_min_depth_agreement`` of the valid depth inside it lies
+        on its plane (within 3 % of the depth, at least 0.1 m): a person or a pillar in front
+        of it hides it. Each prediction is a :class:`~signscene.types.Detection` with the
+        projected rectangle as its mask and backend ``"tracked"``; :meth:`add` it with
+        ``tracked=True``.
+        """
+        cfg = self.config
+        depth_m, k_depth = self._depth_for(frame, depth)
+        if depth_m is None:
+            return []
+        k = frame.intrinsics
+        camera_from_world = np.linalg.inv(frame.world_from_camera)
+        eye = frame.world_from_camera[:3, 3]
+        out = []
+        for track in self._signs:
+            if track.detected < cfg.sign_min_observations:
+                continue
+            to_eye = eye - track.center
+            distance = float(np.linalg.norm(to_eye))
+            if distance > cfg.tau_dist_m or distance < 1e-6:
+                continue
+            if float(track.normal @ to_eye) / distance < np.cos(np.radians(cfg.tau_angle_deg)):
+                continue
+            sign = world_from_sign_frame(track.center, track.normal)
+            half_w, half_h = float(track.size[0]) / 2.0, float(track.size[1]) / 2.0
+            corners_w = np.array(
+                [track.center + sign[:3, 1] * sy * half_w + sign[:3, 2] * sz * half_h for sy, sz in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+            )
+            corners_c = transform_points(camera_from_world, corners_w)
+            if (corners_c[:, 2] < 0.1).any():
+                continue
+            uv = np.stack([k.fx * corners_c[:, 0] / corners_c[:, 2] + k.cx, k.fy * corners_c[:, 1] / corners_c[:, 2] + k.cy], axis=1)
+            border = 2.0
+            if (uv < border).any() or (uv[:, 0] > k.width - 1 - border).any() or (uv[:, 1] > k.height - 1 - border).any():
+                continue
+            mask = np.zeros((k.height, k.width), dtype=np.uint8)
+            cv2.fillConvexPoly(mask, np.round(uv).astype(np.int32), 1)
+            if not self._depth_agrees(mask.astype(bool), depth_m, k_depth, corners_c):
+                continue
+            box = (float(uv[:, 0].min()), float(uv[:, 1].min()), float(uv[:, 0].max()), float(uv[:, 1].max()))
+            out.append(Detection(label="sign", box_xyxy=box, score=1.0, backend="tracked", mask=mask.astype(bool)))
+        return out
+
+    def _depth_agrees(self, mask: np.ndarray, depth: np.ndarray, k: Intrinsics, corners_c: np.ndarray) -> bool:
+        """Whether the depth inside ``mask`` (RGB resolution) lies on the plane through ``corners_c``."""
+        small = cv2.resize(mask.astype(np.uint8), (depth.shape[1], depth.shape[0]), interpolation=cv2.INTER_NEAREST).astype(bool)
+        rows, cols = np.nonzero(small & (depth > 0))
+        if len(rows) < self.config.sign_min_points:
+            return False
+        normal = np.cross(corners_c[1] - corners_c[0], corners_c[3] - corners_c[0])
+        normal = normal / np.linalg.norm(normal)
+        rays = np.stack([(cols - k.cx) / k.fx, (rows - k.cy) / k.fy, np.ones(len(rows))], axis=1)
+        along = rays @ normal
+        with np.errstate(divide="ignore", invalid="ignore"):
+            predicted = (corners_c[0] @ normal) / along  # depth (z) of the plane along each ray
+        observed = depth[rows, cols]
+        agree = np.abs(observed - predicted) <= np.maximum(0.1, 0.03 * np.abs(predicted))
+        return float(np.mean(agree & np.isfinite(predicted))) >= self.config.track_min_depth_agreement
 
     def _depth_for(self, frame: Frame, depth: np.ndarray | None) -> tuple[np.ndarray | None, Intrinsics]:
         if depth is not None:
@@ -280,7 +353,7 @@ class SceneBuilder:
             self._signs, merge_radius_m=cfg.sign_merge_radius_m, merge_angle_deg=cfg.sign_merge_angle_deg,
             max_views=cfg.max_views,
         ):
-            if t.count >= cfg.sign_min_observations:
+            if t.detected >= cfg.sign_min_observations:
                 tracks.append(t)
             else:
                 skipped["sign_too_few_observations"] += 1

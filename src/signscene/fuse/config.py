@@ -16,9 +16,13 @@ class FusionConfig:
         sign_merge_angle_deg: ... and whose normal is within this angle of the instance's.
         sign_min_points: fewer valid depth points on a board and the detection is skipped.
         sign_max_view_angle_deg: observations more oblique than this are skipped (grazing).
-        sign_min_observations: signs fused from fewer observations are left out of the built
-            scene and counted in ``skipped["sign_too_few_observations"]`` (one-off detector
-            false positives; a real sign passed by is seen in several frames).
+        sign_min_observations: signs the sign detector found in fewer frames are left out of
+            the built scene and counted in ``skipped["sign_too_few_observations"]`` (one-off
+            detector false positives; a real sign passed by is seen in several frames).
+            Tracked observations (predicted between keyframes) do not count here.
+        track_min_depth_agreement: a board predicted into a frame between keyframes is
+            observed only if at least this fraction of the depth inside it lies on its
+            plane (people and pillars in front of it are occlusions, not observations).
         tau_dist_m: the paper's tau_dist: views farther than this are not used for parsing.
         tau_angle_deg: the paper's tau_angle: views more oblique than this are not used.
         max_views: views kept per sign for parsing.
@@ -42,6 +46,7 @@ class FusionConfig:
     sign_min_points: int = 20
     sign_max_view_angle_deg: float = 80.0
     sign_min_observations: int = 2
+    track_min_depth_agreement: float = 0.6
     tau_dist_m: float = 6.0
     tau_angle_deg: float = 45.0
     max_views: int = 8

@@ -24,6 +24,8 @@ class SignObservation:
     crop: np.ndarray
     text: str
     truncated: bool
+    tracked: bool = False
+    """Predicted from the track's pose, not found by the detector (keyframe tracking)."""
 
 
 @dataclass(slots=True, kw_only=True)
@@ -34,6 +36,8 @@ class SignTrack:
     normal: np.ndarray
     size: np.ndarray
     full_count: int = 0
+    detected: int = 0
+    """Observations the sign detector made (``count`` less the tracked ones)."""
     views: list[tuple[SignView, np.ndarray]] = field(default_factory=list)
     texts: Counter[str] = field(default_factory=Counter)
 
@@ -41,6 +45,7 @@ class SignTrack:
         # A board cut by the image border biases centre and size: such observations only
         # count, unless the track has seen nothing better yet.
         self.count += 1
+        self.detected += not obs.tracked
         if not obs.truncated or self.full_count == 0:
             if not obs.truncated and self.full_count == 0:
                 self.center, self.normal, self.size = obs.center, obs.normal, obs.size
@@ -102,6 +107,7 @@ def merge_duplicate_signs(
                 m.size = (m.size * m.count + t.size * t.count) / total
                 m.count = total
                 m.full_count += t.full_count
+                m.detected += t.detected
                 m.texts.update(t.texts)
                 m.views = sorted(m.views + t.views, key=lambda vc: (-vc[0].rank_score, vc[0].frame_index))[:max_views]
                 break

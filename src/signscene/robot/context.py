@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from signscene.fuse.keyframes import KeyframeConfig
 from signscene.map.scene import SceneSign, SignScene
 from signscene.pipeline import Pipeline, PipelineConfig
 from signscene.reason.geometric import GeometricReasoner
@@ -94,10 +95,12 @@ class ActiveSignScene:
 
     def local_map(self) -> Pipeline:
         """A fresh local map: the robot's own detectors through :class:`~signscene.pipeline.Pipeline`
-        (live fusion parameters; failures raise; signs are read by the PARSE state, not here)."""
+        (live fusion parameters; failures raise; signs are read by the PARSE state, not here).
+        Every frame is a keyframe: the state machine itself chooses the frames it fuses, and
+        servoing needs the detector's boards in each."""
         p = self.perception
         given = {"signs": p.signs, "paths": p.paths} | ({"structures": p.structures} if p.structures else {})
-        config = PipelineConfig(structures=None, fusion=LIVE_FUSION, parser=None)
+        config = PipelineConfig(structures=None, fusion=LIVE_FUSION, parser=None, keyframes=KeyframeConfig(enabled=False))
         return Pipeline(config, strict=True, keep_views=False, backends=given)
 
     def current(self) -> LegState:
