@@ -23,6 +23,7 @@ import numpy as np
 
 from signscene.errors import DataError
 from signscene.io.images import open_image_strict
+from signscene.io.tasks import read_json
 
 __all__ = ["ANNOTATIONS_VERSION", "QueryTruth", "Annotations", "read_annotations", "AnnotationWriter"]
 
@@ -74,12 +75,7 @@ def read_annotations(scenario_dir: str | Path) -> Annotations:
     """Read ``<scenario>/annotations/instances.json`` with validation."""
     root = Path(scenario_dir) / "annotations"
     path = root / "instances.json"
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise DataError("no simulator annotations (annotations/instances.json) for this scenario", path=path) from exc
-    except json.JSONDecodeError as exc:
-        raise DataError(f"invalid JSON ({exc})", path=path) from exc
+    data = read_json(path, missing="no simulator annotations (annotations/instances.json) for this scenario")
     if not isinstance(data, dict) or data.get("version") != ANNOTATIONS_VERSION:
         raise DataError(f"expected annotations version {ANNOTATIONS_VERSION}", path=path, field="version")
     try:

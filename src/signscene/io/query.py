@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from signscene.errors import DataError
+from signscene.io.tasks import read_json
 
 __all__ = ["QueryOption", "Query", "read_query", "write_query"]
 
@@ -63,12 +64,7 @@ def read_query(path: str | Path, *, image_size: tuple[int, int] | None = None, f
         DataError: naming the file and the field (``answers[i].LETTER.point``).
     """
     path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise DataError("file not found", path=path) from exc
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise DataError(f"invalid JSON ({exc})", path=path) from exc
+    data = read_json(path)
     if not isinstance(data, dict) or not isinstance(data.get("answers"), list):
         raise DataError('expected an object with an "answers" list', path=path, field="answers")
     options: list[QueryOption] = []

@@ -60,14 +60,31 @@ class TaskGraph:
         }
 
 
-def read_json(path: Path) -> Any:
-    """The JSON in ``path``; a missing or malformed file is a ``DataError`` naming it."""
+def read_json(path: str | Path, *, missing: str = "file not found", malformed: str = "invalid JSON") -> Any:
+    """The JSON in ``path`` (UTF-8); a missing, unreadable or malformed file is a ``DataError`` naming it.
+
+    Args:
+        path: the file.
+        missing: the message when the file does not exist, e.g. ``"ground truth not found"``.
+        malformed: the message when the file is not UTF-8 JSON; the decoder's reason follows in
+            brackets and the line goes beside the path.
+
+    Raises:
+        DataError: the file is missing, cannot be read, or is not JSON.
+    """
+    path = Path(path)
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
     except FileNotFoundError as exc:
-        raise DataError("file not found", path=path) from exc
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise DataError(f"invalid JSON ({exc})", path=path) from exc
+        raise DataError(missing, path=path) from exc
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{malformed} ({exc})", path=path) from exc
+    except OSError as exc:
+        raise DataError(f"cannot read the file ({exc.strerror or exc})", path=path) from exc
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise DataError(f"{malformed} ({exc})", path=path, line=exc.lineno) from exc
 
 
 def read_task(task_dir: str | Path) -> TaskGraph:

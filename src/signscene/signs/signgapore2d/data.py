@@ -23,7 +23,6 @@ Example:
 from __future__ import annotations
 
 import ast
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -31,6 +30,7 @@ from pathlib import Path, PurePosixPath, PureWindowsPath
 from typing import Any
 
 from signscene.errors import DataError
+from signscene.io.tasks import read_json
 
 __all__ = [
     "DIRECTIONS",
@@ -156,20 +156,6 @@ class TruthSign:
         return normalise_labels(self.text_labels, self.mixed), normalise_labels(self.symbol_labels, self.mixed)
 
 
-def _read_json(path: str | Path, what: str) -> Any:
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise DataError(f"{what} not found", path=p) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f"cannot read {what}: {exc}", path=p) from exc
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise DataError(f"{what} is not valid JSON: {exc.msg}", path=p, line=exc.lineno) from exc
-
-
 def load_ground_truth(path: str | Path) -> tuple[TruthSign, ...]:
     """Every annotated sign of a ground-truth file, in file order (unreadable ones included).
 
@@ -177,7 +163,7 @@ def load_ground_truth(path: str | Path) -> tuple[TruthSign, ...]:
         DataError: The file is missing, not JSON, or an entry lacks a field or has the wrong
             type (the message names the entry and the field).
     """
-    data = _read_json(path, "ground truth")
+    data = read_json(path, missing="ground truth not found", malformed="ground truth is not valid JSON")
     if not isinstance(data, list):
         raise DataError(f"expected a list of images, got {type(data).__name__}", path=path)
     signs: list[TruthSign] = []
@@ -286,7 +272,7 @@ def load_predictions(path: str | Path) -> PredictionFile:
         DataError: The file is missing, not JSON, not a list, or an entry has no string
             ``frame_path`` or no ``voted response`` (literals are parsed per sign, later).
     """
-    data = _read_json(path, "predictions")
+    data = read_json(path, missing="predictions not found", malformed="predictions are not valid JSON")
     if not isinstance(data, list):
         raise DataError(f"expected a list of predictions, got {type(data).__name__}", path=path)
     responses: dict[str, Any] = {}
