@@ -4,7 +4,9 @@ For each scenario: build the SignScene the method prescribes, save it, and answe
 of that scenario: match the destination, render, reason, lift the query's options to 3D and
 choose the one nearest the subgoal. Records go to ``queries.jsonl`` as each scenario finishes
 (a crash loses nothing; ``resume`` skips scenarios already there); scenarios run in parallel
-processes and the records do not depend on how many.
+on an executor (local processes or Ray, :mod:`signscene.parallel`) and the records depend on
+neither. A scenario whose task raises twice gets a record per query with ``failure_stage``
+``"error"``.
 
 What each method builds is in :mod:`signscene.bench.scenes`; its configuration, with the
 ``oracle`` stages that read simulator truth, in :mod:`signscene.bench.config`. The judge
@@ -35,7 +37,7 @@ from signscene.errors import SignSceneError
 from signscene.io import open_dataset, open_scenario
 from signscene.io.signgapore import Scenario
 from signscene.map.scene import SignScene
-from signscene.parallel import ordered_map
+from signscene.parallel import Executor, ExecutorSpec, TaskFailure, ordered_map
 from signscene.reason.ground import choose_option, ground, lift_pixel
 
 __all__ = ["run_benchmark", "run_scenario", "scene_path", "slug"]
@@ -202,12 +204,19 @@ def _failed(
     }
 
 
+def _task_failed(item: tuple[str, list[dict[str, Any]], BenchConfig, str], failure: TaskFailure) -> list[dict[str, Any]]:
+    """The records of a scenario whose task raised on every attempt: each query failed at stage ``error``."""
+    _, query_dicts, config, _ = item
+    return [_failed(BenchQuery(**q), config, "error", failure.message) for q in query_dicts]
+
+
 def run_benchmark(
     dataset: str | Path,
     out_dir: str | Path,
     config: BenchConfig,
     *,
     jobs: int = 1,
+    executor: str | ExecutorSpec | Executor = "local",
     resume: bool = False,
     include_1b: bool = False,
     on_scenario: Callable[[int, int], None] | None = None,
@@ -216,6 +225,8 @@ def run_benchmark(
 
     Tasks run by the authors' harness rules (:mod:`signscene.bench.tasks`) on the tasks their
     benchmark runs: ``E1b`` and ``T1b`` only with ``include_1b``. Queries come from every scenario.
+    Scenarios run as ``jobs`` tasks at a time on ``executor`` (``local``, ``ray``, ``ray:auto``,
+    ``ray:HOST:PORT`` or an open :class:`~signscene.parallel.Executor`).
     """
     from signscene.bench.report import summarize_run, write_report
     from signscene.io.dataset import harness_selection
@@ -251,8 +262,8 @@ def run_benchmark(
             if on_scenario:
                 on_scenario(finished, len(work))
 
-        for records in ordered_map(run_scenario, work, jobs):
-            take(records)
+        for result in ordered_map(run_scenario, work, jobs, executor=executor):
+            take(_task_failed(work[result.index], result) if isinstance(result, TaskFailure) else result)
     records = [done[q.key] for q in queries if q.key in done]
     tasks = run_tasks(ds, out, config, resume=resume, include_1b=include_1b)
     summary = summarize_run(records, tasks, config, dataset=str(dataset))

@@ -8,7 +8,9 @@ scenario and any other option to the dead end (node 666); at the last scenario t
 is the sign's "you are here" line, where the right answer is ``"done"``.
 
 ``<root>/sim.json`` records the configuration (with its ``difficulty`` preset, see
-:mod:`signscene.sim.difficulty`), the seed of every world and the package version. Same arguments, same bytes, whatever ``jobs`` is.
+:mod:`signscene.sim.difficulty`), the seed of every world and the package version. Same arguments, same bytes, whatever ``jobs`` and
+the executor are. A scenario whose recording raised twice is listed under ``failures`` there,
+with the tasks that needed it, and the rest of the dataset is written.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from signscene import __version__
 from signscene.errors import ConfigError
 from signscene.instructions import Instruction
 from signscene.io.tasks import DEAD_END, TaskGraph, write_task
-from signscene.parallel import ordered_map
+from signscene.parallel import Executor, ExecutorSpec, TaskFailure, ordered_map
 from signscene.sim.difficulty import Difficulty, preset
 from signscene.sim.envs import EnvType, env_spec
 from signscene.sim.generate import generate_world
@@ -216,24 +218,41 @@ def simulate_dataset(
     config: DatasetConfig | None = None,
     *,
     jobs: int = 1,
+    executor: str | ExecutorSpec | Executor = "local",
     on_scenario: Callable[[int], None] | None = None,
 ) -> dict[str, object]:
-    """Simulate a whole dataset into ``root`` and return the contents of ``sim.json``."""
+    """Simulate a whole dataset into ``root`` and return the contents of ``sim.json``.
+
+    Scenarios are recorded as ``jobs`` tasks at a time on ``executor`` (see
+    :func:`signscene.parallel.ordered_map`). A scenario whose task raised twice, and every task
+    graph through it, is left out and listed in ``failures`` (a key only present then).
+    """
     config = config or DatasetConfig()
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
     plans, tasks, env_names = plan_dataset(config)
     work = [(p, str(root), config.record, config.seed, config.difficulty) for p in plans]
     letters: dict[int, dict[str, str]] = {}
+    failures: list[dict[str, object]] = []
     done = 0
-    for number, _, found in ordered_map(_record_one, work, jobs):
-        letters[number] = found
+    for result in ordered_map(_record_one, work, jobs, executor=executor):
+        if isinstance(result, TaskFailure):
+            plan = plans[result.index]
+            failures.append({"scenario": f"S{plan.number}", "env": env_names[plan.env_index], "error": result.message})
+        else:
+            number, _, found = result
+            letters[number] = found
         done += 1
         if on_scenario:
             on_scenario(done)
     for task in tasks:
         chain = task.ground_truth["chain"]  # type: ignore[index]
         env = task.ground_truth["env"]  # type: ignore[index]
+        lost = [n for n in chain if n not in letters]  # type: ignore[attr-defined]
+        if lost:
+            failures.append({"task": f"T{task.task_id}", "env": env,
+                             "error": "not written: its scenario(s) " + ", ".join(f"S{n}" for n in lost) + " failed"})
+            continue
         answers = []
         for a, b in zip(chain[:-1], chain[1:], strict=True):
             letter = letters[a].get(task.destination)
@@ -260,6 +279,8 @@ def simulate_dataset(
         "environments": {env_names[p.env_index]: p.env.value for p in plans},
         "scenarios": {f"S{p.number}": {"env": env_names[p.env_index], "world_seed": p.world_seed} for p in plans},
     }
+    if failures:
+        meta["failures"] = failures
     (root / "sim.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
     return meta
 

@@ -5,7 +5,8 @@ given), on a world seeded from ``(s, i)``, with the destination 2 to 4 signs awa
 (:func:`~signscene.sim.nav.episode.episode_hops`). Records are appended to
 ``episodes.jsonl`` as each episode finishes; ``summary.json`` aggregates them and names what
 the robot perceived with and what the simulator supplied (``perception``, ``oracle``,
-``arrival``, see :func:`~signscene.sim.nav.episode.resolved_perception`).
+``arrival``, see :func:`~signscene.sim.nav.episode.resolved_perception`). An episode whose
+task raised twice (see :mod:`signscene.parallel`) is recorded as failed with reason ``"error"``.
 """
 
 from __future__ import annotations
@@ -18,9 +19,14 @@ from typing import Any
 
 import numpy as np
 
-from signscene.parallel import ordered_map
+from signscene.parallel import Executor, ExecutorSpec, TaskFailure, ordered_map
 from signscene.sim.dataset import ENV_ORDER
-from signscene.sim.nav.episode import EpisodeConfig, episode_hops, resolved_perception, run_episode
+from signscene.sim.nav.episode import (
+    EpisodeConfig,
+    episode_hops,
+    resolved_perception,
+    run_episode,
+)
 
 __all__ = ["episode_config", "run_navigate_bench", "summarize"]
 
@@ -83,13 +89,19 @@ def _run_one(item: tuple[EpisodeConfig, int, Path]) -> dict[str, Any]:
     return rec
 
 
+def _failed_episode(cfg: EpisodeConfig, i: int, failure: TaskFailure) -> dict[str, Any]:
+    """The record of an episode whose task raised on every attempt: not reached, reason ``error``."""
+    return {"episode": i, "env": cfg.env, "seed": cfg.seed, "hops": cfg.hops, "succeeded": False, "reason": "error",
+            "error": failure.message, "signs_read": 0, "backtracks": 0, "vlm_calls": 0, "time_s": 0.0}
+
+
 def run_navigate_bench(episodes: int, seed: int, out_dir: str | Path, *, base: EpisodeConfig | None = None,
-                       env: str | None = None, jobs: int = 1,
+                       env: str | None = None, jobs: int = 1, executor: str | ExecutorSpec | Executor = "local",
                        on_episode: Callable[[dict[str, Any]], None] | None = None) -> dict[str, Any]:
     """Run ``episodes`` episodes; writes ``episodes.jsonl``, ``summary.json``, plots and maps under ``out_dir``.
 
-    ``jobs`` processes run episodes side by side; the records (in episode order) do not
-    depend on it, apart from the timings.
+    ``jobs`` workers of ``executor`` (``local`` processes, ``ray``, ``ray:auto``, ``ray:HOST:PORT``)
+    run episodes side by side; the records (in episode order) depend on neither, apart from the timings.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -106,8 +118,8 @@ def run_navigate_bench(episodes: int, seed: int, out_dir: str | Path, *, base: E
             if on_episode is not None:
                 on_episode(rec)
 
-        for rec in ordered_map(_run_one, work, jobs):
-            take(rec)
+        for rec in ordered_map(_run_one, work, jobs, executor=executor):
+            take(_failed_episode(*work[rec.index][:2], rec) if isinstance(rec, TaskFailure) else rec)
     used = resolved_perception(base)
     summary = {"seed": seed, "pipeline": "vlm" if base.vlm else "offline", "signs_detector": used["perception"]["signs"],
                **used, **summarize(records)}
