@@ -1,9 +1,10 @@
 """Sign understanding for a built scene: each fused sign's best views, rectified, parsed, merged.
 
-Chooses the parser by name (``offline``, ``vlm``, and the table 2 baselines ``agrawal`` and
-``reasonnav``: VLM prompts when a VLM is given, else the offline parser's output projected
-onto their reduced vocabularies) and applies it to every sign of a scene, reading only the
-frames in the sign's own candidate views (memory stays bounded on long recordings).
+Chooses the parser by name from :mod:`signscene.signs.registry` (``offline``, ``vlm``, and the
+table 2 baselines ``agrawal`` and ``reasonnav``: VLM prompts when a VLM is given, else the offline
+parser's output projected onto their reduced vocabularies) and applies it to every sign of a
+scene, reading only the frames in the sign's own candidate views (memory stays bounded on long
+recordings).
 
 The ``vlm`` parser asks with one of two prompt sets (:data:`VLM_PROMPT_SETS`): ``signscene``
 (ours, the default) or ``paper`` (the paper's appendix B prompts, verbatim);
@@ -20,12 +21,11 @@ from signscene.errors import ConfigError, DataError
 from signscene.io.signgapore import Scenario
 from signscene.map.scene import SceneSign, SignParse, SignScene
 from signscene.signs.base import SignParser
+from signscene.signs.registry import PARSERS, parser_spec
 
 __all__ = ["PARSERS", "VLM_PROMPT_SETS", "make_parser", "make_scene_parser", "parse_scene", "prompt_set_used"]
 
 log = logging.getLogger(__name__)
-
-PARSERS = ("offline", "vlm", "agrawal", "reasonnav")
 
 VLM_PROMPT_SETS = ("signscene", "paper")
 """Prompt sets the ``vlm`` parser can use: ours (default) and the paper's, verbatim."""
@@ -44,8 +44,7 @@ def prompt_set_used(name: str, *, vlm_spec: str | None = None, prompts: str = "s
         >>> prompt_set_used("agrawal", vlm_spec="openai:gpt-5"), prompt_set_used("offline")
         ('agrawal', 'none')
     """
-    if name not in PARSERS:
-        raise ConfigError(f"unknown parser {name!r}; choose one of {', '.join(PARSERS)}")
+    parser_spec(name)  # an unknown name raises here, listing the known ones
     if prompts not in VLM_PROMPT_SETS:
         raise ConfigError(f"unknown prompt set {prompts!r}; choose one of {', '.join(VLM_PROMPT_SETS)}")
     if prompts != "signscene" and name != "vlm":
@@ -62,26 +61,14 @@ def make_parser(
     """A sign parser by name (see the module docstring); ``vlm_options`` go to ``create_vlm``.
 
     Args:
-        name: One of :data:`PARSERS`.
+        name: One of :data:`PARSERS`, or a parser added with
+            :func:`~signscene.signs.registry.register_parser`.
         vlm_spec: The VLM (``provider:model``); needed by ``vlm``, optional for the baselines.
         vlm_options: ``cache_path``, ``no_cache``, ``replay``.
         prompts: The ``vlm`` parser's prompt set, one of :data:`VLM_PROMPT_SETS`.
     """
     used = prompt_set_used(name, vlm_spec=vlm_spec, prompts=prompts)
-    if name == "offline" or (name in ("agrawal", "reasonnav") and vlm_spec is None):
-        from signscene.signs.offline import OfflineSignParser
-
-        base = OfflineSignParser()
-        if name == "offline":
-            return base
-        from signscene.signs import baselines
-
-        vocab = baselines.AGRAWAL_VOCABULARY if name == "agrawal" else baselines.REASONNAV_VOCABULARY
-        return baselines.ReducedVocabularyParser(base, vocab)
-    from signscene.signs import vlm_parser
-    from signscene.vlm import create_vlm
-
-    return vlm_parser.VLMSignParser(create_vlm(vlm_spec, **(vlm_options or {})), prompts=vlm_parser.prompt_set(used))
+    return parser_spec(name).factory(vlm_spec=vlm_spec, vlm_options=dict(vlm_options or {}), prompts=used)
 
 
 def parse_scene(scene: SignScene, scenario: Scenario, parser: SignParser, *, max_views: int = 3) -> SignScene:
