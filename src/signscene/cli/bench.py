@@ -9,7 +9,15 @@ import sys
 from pathlib import Path
 
 from signscene.bench.methods import METHOD_LABELS
-from signscene.cli.common import add_prompts_argument, add_vlm_arguments, backend_options_from, progress_bar, vlm_options_from
+from signscene.cli.common import (
+    add_executor_arguments,
+    add_prompts_argument,
+    add_vlm_arguments,
+    backend_options_from,
+    executor_from,
+    progress_bar,
+    vlm_options_from,
+)
 
 
 def _cmd_sim(args: argparse.Namespace) -> int:
@@ -32,7 +40,12 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     )
     total = len(config.types()) * config.scenarios_per_env
     with progress_bar(total, "simulate", args.quiet, unit="scenario", leave=True) as bar:
-        meta = simulate_dataset(args.out, config, jobs=args.jobs, on_scenario=lambda n: bar.update(1))
+        meta = simulate_dataset(args.out, config, jobs=args.jobs, executor=executor_from(args),
+                                on_scenario=lambda n: bar.update(1))
+    failures = meta.get("failures", [])
+    assert isinstance(failures, list)
+    for f in failures:
+        print(f"signscene sim: {f.get('env')}/{f.get('scenario') or f.get('task')} failed: {f['error']}", file=sys.stderr)
     from signscene.io.summary import summarize
 
     summary = summarize(args.out).to_json_dict()["totals"]
@@ -42,6 +55,9 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         f"{summary['scenarios']} scenarios, {summary['tasks']} tasks, {summary['frames']} frames, "
         f"difficulty {args.difficulty}"
     )
+    if failures:
+        print(f"{len(failures)} failure(s), listed in {args.out}/sim.json under 'failures'", file=sys.stderr)
+        return 1
     print(f"next: signscene info {args.out}   |   signscene build {args.out}/E1/S1 --out s1.signscene")
     return 0
 
@@ -83,8 +99,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             bar.total = total
             bar.update(1)
 
-        summary = run_benchmark(args.dataset, args.out, config, jobs=args.jobs, resume=args.resume,
-                                include_1b=args.include_1b, on_scenario=progress)
+        summary = run_benchmark(args.dataset, args.out, config, jobs=args.jobs, executor=executor_from(args),
+                                resume=args.resume, include_1b=args.include_1b, on_scenario=progress)
     _print_summary(summary)
     print(f"report: {args.out}/report.md   summary: {args.out}/summary.json")
     return 0
@@ -165,7 +181,8 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     sim.add_argument("--size", default="640x480", help="RGB size WxH (default: 640x480)")
     sim.add_argument("--frames", type=int, default=60, help="frames per scenario (default: 60)")
     sim.add_argument("--depth", choices=["lidar", "dense"], default="lidar", help="iPhone-like 256x192 LiDAR (default) or dense")
-    sim.add_argument("--jobs", type=int, default=max(1, min(2, os.cpu_count() or 1)), help="parallel processes (default: 2)")
+    sim.add_argument("--jobs", type=int, default=max(1, min(2, os.cpu_count() or 1)), help="parallel workers (default: 2)")
+    add_executor_arguments(sim)
     sim.add_argument(
         "--difficulty", choices=["easy", "realistic", "hard"], default="realistic",
         help="preset: easy (the first simulator's worlds, byte for byte), realistic (closer branches, schematic "
@@ -216,7 +233,8 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     bench.add_argument("--reasoner", choices=["geometric", "vlm"], default="geometric")
     bench.add_argument("--threshold", type=float, default=90.0, help="location match threshold (default: 90)")
     bench.add_argument("--stride", type=int, default=1, help="use every n-th frame")
-    bench.add_argument("--jobs", type=int, default=1, help="parallel processes; results do not depend on it")
+    bench.add_argument("--jobs", type=int, default=1, help="parallel workers; results do not depend on it")
+    add_executor_arguments(bench)
     bench.add_argument("--resume", action="store_true", help="skip scenarios and tasks already in DIR")
     bench.add_argument(
         "--include-1b", action="store_true",

@@ -1,10 +1,14 @@
-"""Argument helpers shared by the commands: VLM, backend, ROS bag and TUM RGB-D options, progress bars."""
+"""Argument helpers shared by the commands: VLM, backend, executor, ROS bag and TUM RGB-D options, progress bars."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from signscene.parallel import ExecutorSpec
 
 
 def add_vlm_arguments(parser: argparse.ArgumentParser) -> None:
@@ -25,6 +29,40 @@ def add_prompts_argument(parser: argparse.ArgumentParser) -> None:
 
 def vlm_options_from(args: argparse.Namespace) -> dict[str, object]:
     return {"cache_path": args.cache_path, "no_cache": args.no_cache, "replay": args.replay}
+
+
+def _executor_name(text: str) -> str:
+    from signscene.errors import ConfigError
+    from signscene.parallel import ExecutorSpec
+
+    try:
+        ExecutorSpec.parse(text)
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
+    return text
+
+
+def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--executor local|ray[:ADDRESS]`` and ``--executor-gpus`` (see :mod:`signscene.parallel`)."""
+    parser.add_argument(
+        "--executor", default="local", type=_executor_name, metavar="local|ray[:ADDRESS]",
+        help="where the tasks run: local (--jobs processes here; the default), ray (a Ray instance started here with "
+             "--jobs CPUs), ray:auto (the Ray cluster this node joined with `ray start`) or ray:HOST:PORT (that "
+             "cluster's head); with Ray, --jobs is the number of workers. Results do not depend on it. Needs "
+             "pip install 'signscene[ray]'",
+    )
+    parser.add_argument(
+        "--executor-gpus", type=float, default=0.0, metavar="N",
+        help="with --executor ray...: GPUs each worker holds (Ray's num_gpus of its actor): 1 gives one worker per "
+             "GPU, its models loaded once on it; 0.5 puts two workers on a GPU (default: 0, CPU only)",
+    )
+
+
+def executor_from(args: argparse.Namespace) -> ExecutorSpec:
+    """The :class:`~signscene.parallel.ExecutorSpec` of ``--executor`` and ``--executor-gpus``."""
+    from signscene.parallel import ExecutorSpec
+
+    return ExecutorSpec.parse(args.executor, gpus_per_worker=args.executor_gpus)
 
 
 def progress_bar(total: int | None, desc: str, quiet: bool, *, unit: str = "frame", leave: bool = False):  # type: ignore[no-untyped-def]

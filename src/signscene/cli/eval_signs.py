@@ -4,9 +4,25 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Collection
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from signscene.cli.common import add_prompts_argument, add_vlm_arguments, progress_bar, vlm_options_from
+from signscene.cli.common import (
+    add_executor_arguments,
+    add_prompts_argument,
+    add_vlm_arguments,
+    executor_from,
+    progress_bar,
+    vlm_options_from,
+)
+
+if TYPE_CHECKING:
+    from signscene.signs.base import SignParser
+    from signscene.signs.signgapore2d import SignResult, TruthSign
+
+_ParserSpec = tuple[str, "str | None", str, str]
+"""(parser name, VLM spec, VLM options as JSON, prompt set): what a worker builds its parser from."""
 
 _METRICS = (
     ("text_precision", "text precision"),
@@ -20,6 +36,65 @@ _METRICS = (
 
 def _pct(value: float | None) -> str:
     return "   n/a" if value is None else f"{100 * value:6.1f}"
+
+
+def _parser(spec: _ParserSpec) -> SignParser:
+    """The parser of ``spec``, built once per worker process (its models load for its first photo)."""
+    from signscene.parallel import worker_cache
+    from signscene.signs.understand import make_parser
+
+    name, vlm, options, prompts = spec
+    return worker_cache(("eval-signs", spec), lambda: make_parser(name, vlm_spec=vlm, vlm_options=json.loads(options),
+                                                                  prompts=prompts))
+
+
+def _read_photo(item: tuple[_ParserSpec, tuple[TruthSign, ...], str, int, float]) -> tuple[tuple[SignResult, ...], list[dict[str, Any]]]:
+    """One task: the signs of one photo, read and scored (as :func:`evaluate_parser` does)."""
+    from signscene.signs.signgapore2d import evaluate_parser
+
+    spec, signs, images, votes, margin = item
+    summary, records = evaluate_parser(signs, images, _parser(spec), votes=votes, margin=margin)
+    return summary.signs, records
+
+
+def _evaluate_by_photo(
+    truth: Collection[TruthSign], exclusions: Collection[str], images: Path, spec: _ParserSpec, args: argparse.Namespace,
+    source: dict[str, object],
+) -> tuple[Any, list[dict[str, Any]]]:
+    """``evaluate_parser`` with one task per photo on ``--executor``: the same summary and predictions, in order.
+
+    A photo whose task raised twice has each of its signs scored empty, issue ``parse-failed``.
+    """
+    from signscene.parallel import TaskFailure, ordered_map
+    from signscene.signs.signgapore2d import kept_signs
+    from signscene.signs.signgapore2d.score import score_sign, summarize
+
+    kept, unreadable, excluded = kept_signs(truth, exclusions)
+    photos: dict[str, list[int]] = {}
+    for position, sign in enumerate(kept):
+        photos.setdefault(sign.image_path, []).append(position)
+    groups = list(photos.values())
+    work = [(spec, tuple(kept[p] for p in g), str(images), args.votes, args.margin) for g in groups]
+    results: dict[int, SignResult] = {}
+    predictions: dict[int, dict[str, Any]] = {}
+    with progress_bar(len(kept), "eval-signs", args.quiet or args.json) as bar:
+        for n, outcome in enumerate(ordered_map(_read_photo, work, args.jobs, executor=executor_from(args))):
+            group = groups[n]
+            if isinstance(outcome, TaskFailure):
+                for p in group:
+                    s = kept[p]
+                    results[p] = score_sign(crop_name=s.crop_name, image_path=s.image_path, index=s.index, truth=s.truth(),
+                                            predicted=None, issue="parse-failed", message=outcome.message)
+            else:
+                scored, records = outcome
+                by_crop = {r["frame_path"]: r for r in records}
+                for p, result in zip(group, scored, strict=True):
+                    results[p] = result
+                    if kept[p].crop_name in by_crop:
+                        predictions[p] = by_crop[kept[p].crop_name]
+            bar.update(len(group))
+    summary = summarize([results[p] for p in range(len(kept))], unreadable=unreadable, excluded=excluded, source=source)
+    return summary, [predictions[p] for p in sorted(predictions)]
 
 
 def _cmd_eval_signs(args: argparse.Namespace) -> int:
@@ -36,7 +111,7 @@ def _cmd_eval_signs(args: argparse.Namespace) -> int:
         source.update(predictions=str(args.predictions), prompts="n/a (predictions file)")
         summary = sg.evaluate_predictions(truth, sg.load_predictions(args.predictions), exclusions=exclusions, source=source)
     else:
-        from signscene.signs.understand import make_parser, prompt_set_used
+        from signscene.signs.understand import prompt_set_used
 
         name = args.parser or "offline"
         if args.votes < 1:
@@ -50,14 +125,9 @@ def _cmd_eval_signs(args: argparse.Namespace) -> int:
         images = Path(args.images) if args.images else Path(args.ground_truth).resolve().parent / "images"
         if not images.is_dir():
             raise ConfigError(f"images folder {images} not found; pass --images DIR (the dataset's images/)")
-        parser = make_parser(name, vlm_spec=args.vlm, vlm_options=vlm_options_from(args), prompts=args.prompts)
-        source.update(parser=parser.name, prompts=prompts, votes=args.votes, margin=args.margin, images=str(images))
-        kept, _, _ = sg.kept_signs(truth, exclusions)
-        with progress_bar(len(kept), "eval-signs", args.quiet or args.json) as bar:
-            summary, predictions = sg.evaluate_parser(
-                truth, images, parser, exclusions=exclusions, votes=args.votes, margin=args.margin, source=source,
-                on_sign=lambda n: bar.update(1),
-            )
+        spec: _ParserSpec = (name, args.vlm, json.dumps(vlm_options_from(args), sort_keys=True), args.prompts)
+        source.update(parser=_parser(spec).name, prompts=prompts, votes=args.votes, margin=args.margin, images=str(images))
+        summary, predictions = _evaluate_by_photo(truth, exclusions, images, spec, args, source)
     if args.out:
         sg.write_run(args.out, summary, predictions)
     data = summary.to_json_dict()
@@ -123,5 +193,8 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
                     help="write summary.json, report.md (per-sign rows, worst failures), signs.jsonl and, with a parser, "
                          "predictions.json (the authors' format) here")
     ev.add_argument("--json", action="store_true", help='print {"signs": N, "hard": {...}, "soft": {...}, ...}')
+    ev.add_argument("--jobs", type=int, default=1,
+                    help="parallel workers reading the photos with --parser, one task per photo; results do not depend on it")
+    add_executor_arguments(ev)
     add_vlm_arguments(ev)
     ev.set_defaults(func=_cmd_eval_signs)

@@ -6,7 +6,13 @@ import argparse
 import json
 from pathlib import Path
 
-from signscene.cli.common import add_vlm_arguments, progress_bar, vlm_options_from
+from signscene.cli.common import (
+    add_executor_arguments,
+    add_vlm_arguments,
+    executor_from,
+    progress_bar,
+    vlm_options_from,
+)
 from signscene.cli.view import add_rerun_argument
 
 _ORACLE_HELP = ("stages to take from the simulator instead of perceiving or deciding them, any of signs, paths, "
@@ -68,7 +74,7 @@ def _cmd_navigate_bench(args: argparse.Namespace) -> int:
 
     with progress_bar(args.episodes, "navigate", args.quiet, unit="episode", leave=True) as bar:
         summary = run_navigate_bench(args.episodes, args.seed, args.out, base=_episode_base(args), env=args.env,
-                                     jobs=args.jobs, on_episode=lambda rec: bar.update(1))
+                                     jobs=args.jobs, executor=executor_from(args), on_episode=lambda rec: bar.update(1))
     print(json.dumps(summary, indent=2, sort_keys=True))
     return 0
 
@@ -108,6 +114,7 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     navb.add_argument("--out", default="navigate-bench-out", help="output folder")
     _add_perception_arguments(navb)
     navb.add_argument("--jobs", type=int, default=1,
-                      help="parallel processes (each episode's perception runs on one core); results do not depend on it")
+                      help="parallel workers (each episode's perception runs on one core); results do not depend on it")
+    add_executor_arguments(navb)
     add_vlm_arguments(navb)
     navb.set_defaults(func=_cmd_navigate_bench)
