@@ -12,10 +12,9 @@ import pytest
 from signscene.errors import ConfigError, DataError
 from signscene.geometry import se3
 from signscene.perception import create
-from signscene.perception.depth_geometry import estimate_floor
+from signscene.perception.depth_geometry import estimate_floor, step_amplitude
 from signscene.perception.structures_geometric import GeometricStructureDetector
 from signscene.types import Frame, Intrinsics
-
 
 TREAD_M, RISER_M = 0.3, 0.17
 # Camera looking along world +x, level: camera x right = world -y, y down = world -z, z forward = world +x.
@@ -38,7 +37,9 @@ def _render(kind: str, *, start_x: float = 2.5, length_m: float = 5.0, width_m: 
 
     ``kind``: ``"floor"`` (nothing else), ``"up"`` (a plane rising at ``angle_deg`` from
     x = ``start_x``, ``width_m`` wide), ``"down"`` (the same plane falling into an opening in
-    the floor) or ``"stairs"`` (steps of 0.3 m treads and 0.17 m risers from ``start_x``).
+    the floor), ``"pair"`` (an up plane left of the view axis and a down one right of it,
+    0.2 m apart, as an escalator pair stands) or ``"stairs"`` (steps of 0.3 m treads and
+    0.17 m risers from ``start_x``).
     Returns the frame (640x480 RGB, depth of ``size``) and the (h, w) bool mask of the
     structure's depth pixels.
     """
@@ -60,15 +61,17 @@ def _render(kind: str, *, start_x: float = 2.5, length_m: float = 5.0, width_m: 
     with np.errstate(divide="ignore", invalid="ignore"):
         t_floor = -o[2] / d[..., 2]
         p = o + d * t_floor[..., None]
-        in_opening = (p[..., 0] >= start_x) & (p[..., 0] <= start_x + length_m) & (np.abs(p[..., 1]) <= width_m / 2)
-        hit(t_floor, (d[..., 2] < 0) & ~(in_opening & (kind == "down")), False)
-        if kind in ("up", "down"):
-            slope = math.tan(math.radians(angle_deg)) * (1 if kind == "up" else -1)
+        # "pair": an up escalator at y > 0 and a down one (in its floor opening) at y < 0, 0.2 m apart.
+        lanes = {"up": [(1, 0.0)], "down": [(-1, 0.0)], "pair": [(1, 0.1 + width_m / 2), (-1, -0.1 - width_m / 2)]}
+        hit(t_floor, (d[..., 2] < 0) & ~_openings(p, kind, lanes, start_x, length_m, width_m), False)
+        for way, y_c in lanes.get(kind, []):
+            slope = math.tan(math.radians(angle_deg)) * way
             # Plane z = slope * (x - start_x): n . p = c with n = (-slope, 0, 1).
             n = np.array([-slope, 0.0, 1.0])
             t = (-slope * start_x - o @ n) / (d @ n)
             q = o + d * t[..., None]
-            hit(t, (q[..., 0] >= start_x) & (q[..., 0] <= start_x + length_m) & (np.abs(q[..., 1]) <= width_m / 2), True)
+            on = (q[..., 0] >= start_x) & (q[..., 0] <= start_x + length_m) & (np.abs(q[..., 1] - y_c) <= width_m / 2)
+            hit(t, on, True)
         if kind == "stairs":
             for i in range(int(length_m / TREAD_M)):
                 x0, z = start_x + i * TREAD_M, (i + 1) * RISER_M
@@ -85,6 +88,16 @@ def _render(kind: str, *, start_x: float = 2.5, length_m: float = 5.0, width_m: 
     frame = Frame(index=0, timestamp=0.0, rgb=np.zeros((480, 640, 3), np.uint8), intrinsics=k, world_from_camera=pose,
                   depth=depth.astype(np.float32))
     return frame, structure & (depth > 0)
+
+
+def _openings(p: np.ndarray, kind: str, lanes: dict[str, list[tuple[int, float]]], start_x: float, length_m: float,
+              width_m: float) -> np.ndarray:
+    """Where floor points ``p`` (h, w, 3) fall into a down-going lane's opening."""
+    out = np.zeros(p.shape[:2], bool)
+    for way, y_c in lanes.get(kind, []):
+        if way < 0:
+            out |= (p[..., 0] >= start_x) & (p[..., 0] <= start_x + length_m) & (np.abs(p[..., 1] - y_c) <= width_m / 2)
+    return out
 
 
 def _iou_at_depth(det_mask: np.ndarray, truth: np.ndarray) -> float:
@@ -116,10 +129,17 @@ def test_bad_options_and_missing_depth() -> None:
         GeometricStructureDetector().detect_structures(no_depth)
 
 
+def _patch(x0: float, x1: float, y0: float, y1: float, z: float, step: float) -> np.ndarray:
+    xs, ys = np.meshgrid(np.arange(x0, x1 - 1e-9, step), np.arange(y0, y1 - 1e-9, step))
+    return np.c_[xs.ravel(), ys.ravel(), np.full(xs.size, z)]
+
+
 def test_floor_estimate() -> None:
-    pts = np.array([[1.0, 0.0, 0.3]] * 50 + [[1.0, 0.0, 0.47]] * 20)
+    # 100 points of floor (1 m x 1 m) and 1500 of one stair tread (0.3 m deep, 2 m wide) above it:
+    # the tread has more votes but is no floor.
+    pts = np.vstack([_patch(1.0, 2.0, -0.5, 0.5, 0.3, 0.1), _patch(2.0, 2.3, -1.0, 1.0, 0.47, 0.02)])
     floor = estimate_floor(pts, np.zeros(len(pts)), np.array([0.0, 0.0, 1.8]))
-    assert floor is not None and floor.height_m == pytest.approx(0.3) and floor.support == 50
+    assert floor is not None and floor.height_m == pytest.approx(0.3) and floor.support == 100
     assert estimate_floor(pts[:10], np.zeros(10), np.array([0.0, 0.0, 1.8])) is None  # too little ground
 
 
@@ -149,6 +169,40 @@ def test_steps_are_stairs() -> None:
     dets = GeometricStructureDetector().detect_structures(frame)
     assert [(d.label, d.level_change) for d in dets] == [("stairs", 1)]
     assert _iou_at_depth(dets[0].mask, truth) > 0.6
+
+
+def test_stairs_filling_the_view_lead_up() -> None:
+    # At the foot of a flight, pitched down: no floor in view, only treads and risers.
+    frame, _ = _render("stairs", start_x=0.6, pitch_deg=30.0, noise_m=0.005)
+    dets = GeometricStructureDetector().detect_structures(frame)
+    assert [(d.label, d.level_change) for d in dets] == [("stairs", 1)]
+
+
+def test_escalator_pair_is_split_into_up_and_down() -> None:
+    frame, _ = _render("pair", start_x=1.0, pitch_deg=30.0, width_m=1.3, noise_m=0.005)
+    dets = GeometricStructureDetector().detect_structures(frame)
+    assert sorted((d.label, d.level_change) for d in dets) == [("escalator", -1), ("escalator", 1)]
+    # Up at world y > 0: the left of the image.
+    up = next(d for d in dets if d.level_change == 1)
+    down = next(d for d in dets if d.level_change == -1)
+    assert up.box_xyxy[0] + up.box_xyxy[2] < down.box_xyxy[0] + down.box_xyxy[2]
+
+
+def test_noisy_smooth_incline_is_no_staircase() -> None:
+    # Range noise of 2 cm does not make treads of a smooth band.
+    frame, _ = _render("up", noise_m=0.02, seed=3)
+    assert [d.label for d in GeometricStructureDetector().detect_structures(frame)] == ["escalator"]
+
+
+def test_step_amplitude_numbers() -> None:
+    g = np.stack(np.meshgrid(np.linspace(0, 3, 300), np.linspace(-1, 1, 20)), -1).reshape(-1, 2)
+    goings = np.arange(0.22, 0.365, 0.01)
+    up = np.array([1.0, 0.0])
+    amp, going = step_amplitude(g, 0.17 * np.floor(g[:, 0] / 0.3), up, goings_m=goings)
+    # A sawtooth of 0.17 m peak to peak has a fundamental of 0.17 / pi = 0.054 m.
+    assert going == pytest.approx(0.3) and amp == pytest.approx(0.17 / np.pi, abs=0.015)
+    # An escalator's 0.40 m steps lie outside the stair goings searched: far weaker.
+    assert step_amplitude(g, 0.2 * np.floor(g[:, 0] / 0.4), up, goings_m=goings)[0] < 0.5 * amp
 
 
 def test_gentle_ramp_and_wall_like_slope_are_not_structures() -> None:

@@ -18,7 +18,7 @@ import numpy as np
 
 from signscene.types import Frame
 
-__all__ = ["DepthCloud", "FloorEstimate", "HeightMap", "depth_cloud", "estimate_floor"]
+__all__ = ["DepthCloud", "FloorEstimate", "HeightMap", "depth_cloud", "estimate_floor", "step_amplitude"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -45,8 +45,10 @@ def estimate_floor(
     max_depth_below_m: float = 2.5,
     bin_m: float = 0.02,
     min_support: int = 30,
+    min_extent_m: float = 0.6,
 ) -> FloorEstimate | None:
-    """The camera's floor: the most common height of near-horizontal points around its feet.
+    """The camera's floor: the most common height of near-horizontal points around its feet
+    that spans a floor's extent (a stair tread, 0.22-0.35 m deep, or a bench seat does not).
 
     Args:
         points_world: (N, 3) world points (z up), metres.
@@ -58,33 +60,70 @@ def estimate_floor(
             (hand-held or robot-mounted cameras are 0.5-2.5 m above the floor).
         bin_m: histogram bin of the vote.
         min_support: fewer votes and there is no floor estimate.
+        min_extent_m: a level's points must span at least this across their narrower
+            horizontal direction (5th to 95th percentile) to be a floor; the best-supported
+            level that does wins. Standing at the foot of stairs, their treads can outnumber
+            the floor seen; each is a strip one going deep.
 
     Returns:
         The floor, or None when too little near-horizontal ground is seen near the camera.
 
-    >>> pts = np.array([[1.0, 0.0, 0.0]] * 40 + [[1.0, 0.0, 0.5]] * 10)
-    >>> estimate_floor(pts, np.zeros(50), np.array([0.0, 0.0, 1.4])).height_m
+    >>> xy = np.stack(np.meshgrid(np.linspace(1, 3, 21), np.linspace(-1, 1, 21)), -1).reshape(-1, 2)
+    >>> pts = np.vstack([np.c_[xy, np.zeros(441)], np.c_[xy[:10], np.full(10, 0.5)]])
+    >>> estimate_floor(pts, np.zeros(451), np.array([0.0, 0.0, 1.4])).height_m
     0.0
     """
     d_xy = np.hypot(points_world[:, 0] - camera_xyz[0], points_world[:, 1] - camera_xyz[1])
     below = camera_xyz[2] - points_world[:, 2]
     vote = (d_xy <= radius_m) & (tilt_deg <= max_tilt_deg) & (below >= min_depth_below_m) & (below <= max_depth_below_m)
     z = points_world[vote, 2]
+    xy = points_world[vote, :2]
     if len(z) < min_support:
         return None
     lo = camera_xyz[2] - max_depth_below_m
     counts = np.bincount(((z - lo) / bin_m).astype(np.int64))
-    best = int(np.argmax(counts))
-    # Refine within the winning bin and its neighbours: the median of those heights.
-    near = np.abs(z - (lo + (best + 0.5) * bin_m)) <= 1.5 * bin_m
-    return FloorEstimate(height_m=round(float(np.median(z[near])), 6), support=int(near.sum()))
+    # The eight best-supported levels, in order.
+    for best in np.argsort(counts, kind="stable")[::-1][:8]:
+        # Refine within the bin and its neighbours: the median of those heights.
+        near = np.abs(z - (lo + (best + 0.5) * bin_m)) <= 1.5 * bin_m
+        if near.sum() < min_support:
+            return None
+        patch = _largest_patch(xy[near])
+        if len(patch) >= min_support and _minor_extent(patch) >= min_extent_m:
+            return FloorEstimate(height_m=round(float(np.median(z[near])), 6), support=int(near.sum()))
+    return None
+
+
+def _largest_patch(xy: np.ndarray, cell_m: float = 0.25) -> np.ndarray:
+    """The (M, 2) points of the largest 8-connected patch of ``cell_m`` cells that (N, 2) points fill."""
+    cells = np.floor((xy - xy.min(axis=0)) / cell_m).astype(np.int64)
+    shape = cells.max(axis=0) + 1
+    if shape[0] * shape[1] > 4_000_000:
+        return xy
+    grid = np.zeros((int(shape[1]), int(shape[0])), np.uint8)
+    grid[cells[:, 1], cells[:, 0]] = 1
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(grid, connectivity=8)
+    if count <= 2:
+        return xy
+    biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    return xy[labels[cells[:, 1], cells[:, 0]] == biggest]
+
+
+def _minor_extent(xy: np.ndarray) -> float:
+    """5th-95th percentile span of (N, 2) points along their narrower principal direction."""
+    centred = xy - xy.mean(axis=0)
+    _, vectors = np.linalg.eigh(centred.T @ centred)
+    s = centred @ vectors[:, 0]
+    lo, hi = np.percentile(s, [5, 95])
+    return float(hi - lo)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class DepthCloud:
     """A frame's depth as world points, at the work resolution (h, w)."""
 
-    points: np.ndarray  # (h, w, 3) world, metres
+    points: np.ndarray  # (h, w, 3) world, metres, from the smoothed depth
+    raw_points: np.ndarray  # (h, w, 3) world, metres, from the depth as measured (step edges kept)
     valid: np.ndarray  # (h, w) bool
     up: np.ndarray  # (h, w) world normal z, oriented toward the camera (1 = faces up)
     range_m: np.ndarray  # (h, w) distance from the camera
@@ -142,10 +181,60 @@ def depth_cloud(frame: Frame, depth: np.ndarray, *, work_width: int, max_depth_m
     r = rotation
     up = sign * (r[2, 0] * nx + r[2, 1] * ny + r[2, 2] * nz) / np.maximum(length, 1e-12)
     world = np.empty((h, w, 3), np.float32)
+    raw = np.empty((h, w, 3), np.float32)
     for i in range(3):
         world[..., i] = r[i, 0] * cx + r[i, 1] * cy + r[i, 2] * cz + np.float32(camera[i])
+        raw[..., i] = (r[i, 0] * u + r[i, 1] * v + r[i, 2]) * z + np.float32(camera[i])
     range_m = np.sqrt(cx * cx + cy * cy + cz * cz)
-    return DepthCloud(points=world, valid=valid, up=up, range_m=range_m, camera=camera)
+    return DepthCloud(points=world, raw_points=raw, valid=valid, up=up, range_m=range_m, camera=camera)
+
+
+def step_amplitude(xy_m: np.ndarray, height_m: np.ndarray, uphill_xy: np.ndarray, *, goings_m: np.ndarray,
+                   turn_deg: float = 10.0, max_points: int = 600) -> tuple[float, float]:
+    """How strongly heights along an incline repeat with a stair's period.
+
+    A flight of stairs is a staircase in (along, height): around its pitch line the
+    height residual is a sawtooth whose period is the going (tread depth) and whose
+    peak-to-peak size is the riser; a smooth incline leaves only noise (pass only the
+    flight's inner part: the corner where it meets a floor is a shape of its own). The residual's
+    Fourier amplitude at each candidate going is measured (a sawtooth of riser ``a`` has a
+    fundamental of ``a / pi``). The steps' edges run across the flight, so the uphill
+    direction must be right to a few degrees (5 degrees over a 2 m wide flight shifts the
+    edges by half a going); it is searched within ``turn_deg`` of ``uphill_xy``.
+
+    Args:
+        xy_m: (N, 2) horizontal position of each point, metres (any origin).
+        height_m: (N,) height of each point, metres.
+        uphill_xy: (2,) unit uphill direction (its sign does not matter).
+        goings_m: (P,) candidate goings, metres.
+        turn_deg: uphill directions within this of ``uphill_xy`` are tried, in 2.5 degree steps.
+        max_points: at most this many points are used (evenly strided).
+
+    Returns:
+        (amplitude, going): the largest fundamental amplitude (metres) and its going.
+
+    >>> g = np.stack(np.meshgrid(np.linspace(0, 3, 300), np.linspace(-1, 1, 20)), -1).reshape(-1, 2)
+    >>> up = np.array([np.cos(0.1), np.sin(0.1)])  # 6 degrees off the flight's true uphill (+x)
+    >>> amp, going = step_amplitude(g, 0.17 * np.floor(g[:, 0] / 0.3), up, goings_m=np.arange(0.22, 0.37, 0.01))
+    >>> round(going, 2), 0.04 < amp < 0.07
+    (0.3, True)
+    >>> step_amplitude(g, 0.58 * g[:, 0], up, goings_m=np.arange(0.22, 0.37, 0.01))[0] < 0.005
+    True
+    """
+    step = max(1, len(height_m) // max_points)
+    xy, height = xy_m[::step] - xy_m[::step].mean(axis=0), height_m[::step]
+    base = float(np.arctan2(uphill_xy[1], uphill_xy[0]))
+    turns = base + np.radians(np.arange(-turn_deg, turn_deg + 1e-9, 2.5))
+    along = np.stack([np.cos(turns), np.sin(turns)], axis=1) @ xy.T  # (T, N)
+    # A quadratic trend takes out the bend where a flight meets a floor or landing.
+    basis = np.stack([np.ones_like(along), along, along * along], axis=2)  # (T, N, 3)
+    coef = np.linalg.solve(np.einsum("tni,tnj->tij", basis, basis) + 1e-9 * np.eye(3),
+                           np.einsum("tni,n->ti", basis, height)[..., None])[..., 0]
+    residual = height[None, :] - np.einsum("tni,ti->tn", basis, coef)
+    phase = np.exp((2j * np.pi / goings_m)[None, :, None] * along[:, None, :])  # (T, P, N)
+    amplitude = 2.0 * np.abs(np.einsum("tpn,tn->tp", phase, residual)) / len(height)
+    t, p = np.unravel_index(int(np.argmax(amplitude)), amplitude.shape)
+    return float(amplitude[t, p]), float(goings_m[p])
 
 
 _UP_FACING = float(np.cos(np.radians(50.0)))
@@ -161,6 +250,7 @@ class HeightMap:
     """
 
     cell_m: float
+    floor_m: float  # world z of the floor heights are measured from
     origin: np.ndarray  # (2,) world xy of the grid corner
     height: np.ndarray  # (n, n) mean height above the floor of upward-facing points; nan if none
     count: np.ndarray  # (n, n) upward-facing points per cell
@@ -184,7 +274,7 @@ class HeightMap:
         total = np.bincount(idx, weights=pixel_height[up].astype(np.float64), minlength=n * n)
         with np.errstate(invalid="ignore", divide="ignore"):
             height = np.where(count > 0, total / count, np.nan)
-        return cls(cell_m=cell_m, origin=origin, height=height.reshape(n, n), count=count.reshape(n, n),
+        return cls(cell_m=cell_m, floor_m=float(floor_m), origin=origin, height=height.reshape(n, n), count=count.reshape(n, n),
                    pixel_cell=pixel_cell, pixel_height=pixel_height, camera_cell=cloud.camera[:2] - origin)
 
     def local_slope(self, k: int, *, min_fill: float = 0.4) -> np.ndarray:
@@ -192,38 +282,24 @@ class HeightMap:
 
         Cells with under ``min_fill`` of their window occupied get slope 0.
         """
-        occupied = np.isfinite(self.height)
-        w = occupied.astype(np.float64)
-        h = np.where(occupied, self.height, 0.0)
-        n = self.height.shape[0]
-        ys, xs = np.mgrid[0:n, 0:n].astype(np.float64)
-        s_w = _box_sum(w, k)
-        ok = s_w >= max(3.0, min_fill * k * k)
-        inv = 1.0 / np.maximum(s_w, 1.0)
-        mx, my, mh = _box_sum(w * xs, k) * inv, _box_sum(w * ys, k) * inv, _box_sum(h, k) * inv
-        cxx = _box_sum(w * xs * xs, k) * inv - mx * mx
-        cyy = _box_sum(w * ys * ys, k) * inv - my * my
-        cxy = _box_sum(w * xs * ys, k) * inv - mx * my
-        cxh = _box_sum(h * xs, k) * inv - mx * mh
-        cyh = _box_sum(h * ys, k) * inv - my * mh
-        det = cxx * cyy - cxy * cxy
-        ok &= det > 1e-6
-        safe = np.where(ok, det, 1.0)
-        gx = np.where(ok, (cyy * cxh - cxy * cyh) / safe, 0.0) / self.cell_m
-        gy = np.where(ok, (cxx * cyh - cxy * cxh) / safe, 0.0) / self.cell_m
+        gx, gy = self.local_gradient(k, min_fill=min_fill)
         return np.hypot(gx, gy)
 
-    def flat_fraction(self, cloud: DepthCloud, tilt: np.ndarray, rows: np.ndarray, cols: np.ndarray, *,
-                      flat_deg: float, max_range_m: float, min_points: int = 40) -> float | None:
-        """Fraction of the upward-facing points in these cells, within range, that are flat."""
-        n = self.height.shape[0]
-        member = np.zeros(n * n, bool)
-        member[rows * n + cols] = True
-        pick = (self.pixel_cell >= 0) & (cloud.up >= _UP_FACING) & (cloud.range_m <= max_range_m)
-        pick &= member[np.maximum(self.pixel_cell, 0)]
-        if int(pick.sum()) < min_points:
-            return None
-        return float((tilt[pick] <= flat_deg).mean())
+    def local_gradient(self, k: int, *, min_fill: float = 0.4) -> tuple[np.ndarray, np.ndarray]:
+        """Per cell: the gradient (d height / dX, d height / dY) of a plane fitted over k x k cells.
+
+        Cells with under ``min_fill`` of their window occupied get (0, 0).
+        """
+        gx, gy = np.zeros_like(self.height), np.zeros_like(self.height)
+        occupied = np.isfinite(self.height)
+        if not occupied.any():
+            return gx, gy
+        # Only the occupied part of the grid (and a window around it) can have slopes.
+        rows, cols = np.nonzero(occupied)
+        r0, r1 = max(0, rows.min() - k), min(occupied.shape[0], rows.max() + k + 1)
+        c0, c1 = max(0, cols.min() - k), min(occupied.shape[1], cols.max() + k + 1)
+        gx[r0:r1, c0:c1], gy[r0:r1, c0:c1] = _plane_gradient(self.height[r0:r1, c0:c1], k, min_fill, self.cell_m)
+        return gx, gy
 
     def incline_mask(self, cloud: DepthCloud, cells: np.ndarray, plane: tuple[float, float, float], *,
                      grow_m: float = 0.3, below_m: float = 0.3, above_m: float = 1.2) -> np.ndarray:
@@ -252,3 +328,25 @@ class HeightMap:
 def _box_sum(a: np.ndarray, k: int) -> np.ndarray:
     return cv2.boxFilter(a, cv2.CV_64F, (k, k), normalize=False, borderType=cv2.BORDER_CONSTANT)
 
+
+def _plane_gradient(height: np.ndarray, k: int, min_fill: float, cell_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(gx, gy) per cell of planes fitted over k x k windows of ``height`` (nan = empty); see ``local_gradient``."""
+    occupied = np.isfinite(height)
+    w = occupied.astype(np.float64)
+    h = np.where(occupied, height, 0.0)
+    ys, xs = np.mgrid[0 : height.shape[0], 0 : height.shape[1]].astype(np.float64)
+    s_w = _box_sum(w, k)
+    ok = s_w >= max(3.0, min_fill * k * k)
+    inv = 1.0 / np.maximum(s_w, 1.0)
+    mx, my, mh = _box_sum(w * xs, k) * inv, _box_sum(w * ys, k) * inv, _box_sum(h, k) * inv
+    cxx = _box_sum(w * xs * xs, k) * inv - mx * mx
+    cyy = _box_sum(w * ys * ys, k) * inv - my * my
+    cxy = _box_sum(w * xs * ys, k) * inv - mx * my
+    cxh = _box_sum(h * xs, k) * inv - mx * mh
+    cyh = _box_sum(h * ys, k) * inv - my * mh
+    det = cxx * cyy - cxy * cxy
+    ok &= det > 1e-6
+    safe = np.where(ok, det, 1.0)
+    gx = np.where(ok, (cyy * cxh - cxy * cyh) / safe, 0.0) / cell_m
+    gy = np.where(ok, (cxx * cyh - cxy * cxh) / safe, 0.0) / cell_m
+    return gx, gy

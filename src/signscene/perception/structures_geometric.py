@@ -7,15 +7,23 @@ upward-facing surfaces (cells of ``cell_m``):
 * **escalators and stairs** are traversable inclines: connected cells whose local slope
   (a plane fitted over ``slope_window_m``) lies between ``min_incline_deg`` and
   ``max_incline_deg`` (building codes put stairs at 30-42 degrees, escalators at 30-35),
-  rising at least ``min_rise_m`` over at least ``min_run_m``. A stair's profile is a
-  staircase: its treads are flat, so many of its upward-facing points have a near-vertical
-  normal although the incline is steep, while an escalator's band (at depth resolution) is
-  one smooth slope; ``stairs_flat_fraction`` of flat points near the camera decides.
-  **Up or down** is read from the floor the camera is on: an incline above it (rising away
-  from the viewer) leads up, one below it (into a floor opening) leads down.
+  rising at least ``min_rise_m`` over at least ``min_run_m``. Cells that touch but rise
+  opposite ways (an up and a down escalator side by side) are split apart. A stair's
+  profile is a staircase: about its pitch line, the surface height as measured (before the
+  smoothing that steadies normals, which rounds steps off) is a sawtooth with the period of
+  a stair's going, while an escalator's band is one smooth slope (a real escalator's steps
+  are deeper than any stair going); the sawtooth's amplitude decides.
+  **Up or down** is read from the floor the camera is on: an incline whose foot stands on
+  it and which climbs leads up, one whose head is on it and which falls into a floor
+  opening leads down; when no floor is seen (standing at the foot of a flight, the treads
+  can fill the view), it leads up when it rises away from the viewer.
 
-Travelators (flat walkways) and lifts (doors in a wall) have no geometric signature this
-detector reads yet: it never returns them.
+Travelators (flat walkways) and lifts (doors in a wall) are not returned: a lift's doors
+stand a few centimetres proud of their wall, within the depth noise beyond a few metres,
+and a travelator's 0.1 m deck between its balustrades needs a test for the balustrades
+that this detector does not have; neither has been measured.
+A down escalator is seen from its own floor mostly as its balustrades (its band falls
+away out of sight), so it is found only from near its head.
 
 Every detection has a mask (the pixels of the structure's points, at the RGB resolution),
 its box, a score in [0, 1] and ``level_change`` (+1 up, -1 down).
@@ -33,7 +41,13 @@ import numpy as np
 
 from signscene.errors import ConfigError
 from signscene.perception.base import box_from_mask, require_depth, resize_mask
-from signscene.perception.depth_geometry import DepthCloud, HeightMap, depth_cloud, estimate_floor
+from signscene.perception.depth_geometry import (
+    DepthCloud,
+    HeightMap,
+    depth_cloud,
+    estimate_floor,
+    step_amplitude,
+)
 from signscene.types import Detection, Frame
 
 __all__ = ["GeometricStructureDetector", "Incline"]
@@ -41,6 +55,8 @@ __all__ = ["GeometricStructureDetector", "Incline"]
 log = logging.getLogger(__name__)
 
 BACKEND = "geometric"
+_ON_FLOOR_M = 0.3
+"""An incline end within this of the camera's floor height stands on that floor."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -53,8 +69,8 @@ class Incline:
         slope_deg: mean inclination of its cells.
         rise_m: height difference it spans.
         run_m: horizontal length along its uphill direction.
-        flat_fraction: fraction of its near upward-facing points whose normal is within
-            ``flat_deg`` of vertical (treads).
+        step_amplitude_m: fundamental amplitude of its surface's height about the pitch line at
+            a stair's going (see :func:`~signscene.perception.depth_geometry.step_amplitude`).
         uphill_xy: (2,) unit uphill direction, world frame.
         cells: (N, 2) int grid cells (column, row) of the height map.
         plane: (c0, bx, by) of its surface ``height = c0 + bx * X + by * Y`` over the height
@@ -66,7 +82,7 @@ class Incline:
     slope_deg: float
     rise_m: float
     run_m: float
-    flat_fraction: float
+    step_amplitude_m: float
     uphill_xy: np.ndarray
     cells: np.ndarray
     plane: tuple[float, float, float]
@@ -86,9 +102,15 @@ class GeometricStructureDetector:
             (ramps for wheelchairs, under 7 degrees, and walls are neither).
         min_rise_m: An incline must climb at least this much (about three stair risers).
         min_run_m: ... over at least this horizontal length.
-        flat_deg: An upward-facing point whose normal is within this of vertical is flat.
-        stairs_flat_fraction: Inclines with at least this fraction of flat points (treads)
-            among their points within ``steps_range_m`` are stairs, else escalators.
+        stairs_min_amplitude_m: An incline whose surface height, about its pitch line,
+            repeats with a stair's going with at least this amplitude is stairs, else an
+            escalator (a sawtooth of riser ``a`` has a fundamental of ``a / pi``: 0.032 m for
+            the 0.10 m lowest riser building codes allow; range noise shrinks it).
+        escalator_max_amplitude_m: ... and one with at most this is an escalator (a smooth
+            band); in between, the frame does not decide.
+        goings_m: (shortest, longest) stair going (tread depth) searched, metres: building
+            codes allow 0.22-0.36 m; escalator steps are at least 0.38 m deep (EN 115), so a
+            real escalator's steps do not read as stairs.
         steps_range_m: Steps are judged on points this close only (depth noise grows with
             range and smooths the treads away).
         min_score: Detections scoring below this are dropped.
@@ -100,17 +122,18 @@ class GeometricStructureDetector:
         self,
         *,
         cell_m: float = 0.1,
-        radius_m: float = 8.0,
-        max_depth_m: float = 8.0,
+        radius_m: float = 10.0,
+        max_depth_m: float = 10.0,
         work_width: int = 256,
         slope_window_m: float = 0.5,
         min_incline_deg: float = 20.0,
         max_incline_deg: float = 45.0,
         min_rise_m: float = 0.5,
         min_run_m: float = 1.0,
-        flat_deg: float = 12.0,
-        stairs_flat_fraction: float = 0.15,
-        steps_range_m: float = 4.5,
+        stairs_min_amplitude_m: float = 0.022,
+        escalator_max_amplitude_m: float = 0.016,
+        goings_m: tuple[float, float] = (0.22, 0.36),
+        steps_range_m: float = 8.0,
         min_score: float = 0.3,
     ) -> None:
         for option, value in (("cell_m", cell_m), ("radius_m", radius_m), ("max_depth_m", max_depth_m),
@@ -121,8 +144,13 @@ class GeometricStructureDetector:
             raise ConfigError(f"need 0 < min_incline_deg < max_incline_deg < 90, got {min_incline_deg}, {max_incline_deg}")
         if work_width < 32:
             raise ConfigError(f"work_width must be at least 32, got {work_width}")
-        if not 0 <= stairs_flat_fraction <= 1 or not 0 <= min_score <= 1:
-            raise ConfigError("stairs_flat_fraction and min_score must be in [0, 1]")
+        if not 0 <= escalator_max_amplitude_m <= stairs_min_amplitude_m:
+            raise ConfigError("need 0 <= escalator_max_amplitude_m <= stairs_min_amplitude_m, got "
+                              f"{escalator_max_amplitude_m}, {stairs_min_amplitude_m}")
+        if not 0 <= min_score <= 1:
+            raise ConfigError(f"min_score must be in [0, 1], got {min_score}")
+        if not 0 < goings_m[0] < goings_m[1]:
+            raise ConfigError(f"goings_m must be (shortest, longest) going, got {goings_m}")
         self.cell_m = float(cell_m)
         self.radius_m = float(radius_m)
         self.max_depth_m = float(max_depth_m)
@@ -132,8 +160,10 @@ class GeometricStructureDetector:
         self.max_incline_deg = float(max_incline_deg)
         self.min_rise_m = float(min_rise_m)
         self.min_run_m = float(min_run_m)
-        self.flat_deg = float(flat_deg)
-        self.stairs_flat_fraction = float(stairs_flat_fraction)
+        self.stairs_min_amplitude_m = float(stairs_min_amplitude_m)
+        self.escalator_max_amplitude_m = float(escalator_max_amplitude_m)
+        self.goings_m = (float(goings_m[0]), float(goings_m[1]))
+        self._goings = np.arange(goings_m[0], goings_m[1] + 1e-9, 0.01)
         self.steps_range_m = float(steps_range_m)
         self.min_score = float(min_score)
 
@@ -149,13 +179,18 @@ class GeometricStructureDetector:
         cloud = depth_cloud(frame, depth, work_width=self.work_width, max_depth_m=self.max_depth_m)
         tilt = np.degrees(np.arccos(np.clip(cloud.up, -1.0, 1.0)))
         floor = estimate_floor(cloud.points[cloud.valid], tilt[cloud.valid], cloud.camera)
+        floor_seen = floor is not None
+        if floor is None:
+            # Standing at the foot of a flight, its treads can fill the view: heights are then
+            # measured from the lowest level seen, and up or down only from the incline's slope.
+            floor = estimate_floor(cloud.points[cloud.valid], tilt[cloud.valid], cloud.camera, min_extent_m=0.0)
         if floor is None:
             log.debug("frame %d: no floor seen near the camera, no structures", frame.index)
             return []
         grid = HeightMap.build(cloud, tilt, floor.height_m, cell_m=self.cell_m, radius_m=self.radius_m)
         out: list[Detection] = []
         width, height = frame.intrinsics.width, frame.intrinsics.height
-        for incline in self.inclines(cloud, tilt, grid):
+        for incline in self.inclines(cloud, tilt, grid, floor_seen=floor_seen):
             mask = grid.incline_mask(cloud, incline.cells, incline.plane)
             det = self._detection(incline.label, mask, self._incline_score(incline), width, height, incline.level_change)
             if det is not None:
@@ -179,20 +214,21 @@ class GeometricStructureDetector:
 
     # --- escalators and stairs ------------------------------------------------------------
 
-    def inclines(self, cloud: DepthCloud, tilt: np.ndarray, grid: HeightMap) -> list[Incline]:
-        """The inclined traversable surfaces of one frame's height map."""
+    def inclines(self, cloud: DepthCloud, tilt: np.ndarray, grid: HeightMap, *, floor_seen: bool = True) -> list[Incline]:
+        """The inclined traversable surfaces of one frame's height map.
+
+        ``floor_seen``: the height map's floor is the camera's own (else only the lowest level
+        seen, and up or down is read from which way the incline rises).
+        """
         k = max(3, int(round(self.slope_window_m / self.cell_m)) | 1)
-        slope = grid.local_slope(k)
+        gx, gy = grid.local_gradient(k)
+        slope = np.hypot(gx, gy)
         lo, hi = np.tan(np.radians(self.min_incline_deg)), np.tan(np.radians(self.max_incline_deg))
-        inclined = ((slope >= lo) & (slope <= hi) & np.isfinite(grid.height)).astype(np.uint8)
-        count, labels, stats, _ = cv2.connectedComponentsWithStats(inclined, connectivity=8)
+        inclined = (slope >= lo) & (slope <= hi) & np.isfinite(grid.height)
         # A walkway at least 0.5 m wide.
         min_cells = (self.min_run_m / self.cell_m) * (0.5 / self.cell_m)
         out = []
-        for c in range(1, count):
-            if stats[c, cv2.CC_STAT_AREA] < min_cells:
-                continue
-            rows, cols = np.nonzero(labels == c)
+        for rows, cols in _uphill_parts(inclined, gx, gy, min_cells):
             h = grid.height[rows, cols]
             x, y = (cols + 0.5) * self.cell_m, (rows + 0.5) * self.cell_m
             a = np.stack([np.ones_like(x), x, y], axis=1)
@@ -210,29 +246,84 @@ class GeometricStructureDetector:
             slope_deg = float(np.degrees(np.arctan(grad)))
             if not self.min_incline_deg <= slope_deg <= self.max_incline_deg:
                 continue
-            # Steps are judged inside the incline: its foot and head meet flat floors and landings.
-            h_lo, h_hi = np.percentile(h, [5, 95])
-            inner = (h > h_lo + 0.15 * (h_hi - h_lo)) & (h < h_hi - 0.15 * (h_hi - h_lo))
-            flat = grid.flat_fraction(cloud, tilt, rows[inner], cols[inner], flat_deg=self.flat_deg,
-                                      max_range_m=self.steps_range_m)
-            if flat is None:
+            amplitude = self._step_amplitude(cloud, grid, rows, cols, (float(c0), float(bx), float(by)), uphill)
+            if amplitude is None:
                 # Too far to see steps: escalator or stairs cannot be told, and a guess would
                 # start a track of the wrong class; nearer frames decide.
                 continue
-            label = "stairs" if flat >= self.stairs_flat_fraction else "escalator"
-            level = self._level_change(float(np.median(h)), grid, uphill, rows, cols)
+            if self.escalator_max_amplitude_m < amplitude < self.stairs_min_amplitude_m:
+                continue  # neither clearly stepped nor clearly smooth: nearer frames decide
+            label = "stairs" if amplitude >= self.stairs_min_amplitude_m else "escalator"
+            level = self._level_change(h if floor_seen else None, grid, uphill, rows, cols)
             out.append(Incline(label=label, level_change=level, slope_deg=slope_deg, rise_m=rise, run_m=run,
-                               flat_fraction=flat, uphill_xy=uphill, cells=np.stack([cols, rows], axis=1),
+                               step_amplitude_m=amplitude, uphill_xy=uphill, cells=np.stack([cols, rows], axis=1),
                                plane=(float(c0), float(bx), float(by))))
         return out
 
+    def _step_amplitude(self, cloud: DepthCloud, grid: HeightMap, rows: np.ndarray, cols: np.ndarray,
+                        plane: tuple[float, float, float], uphill: np.ndarray, *, band_m: float = 0.15,
+                        min_points: int = 60) -> float | None:
+        # The incline's own surface (treads and risers; not its balustrades) as measured: the
+        # smoothing that steadies normals rounds steps off.
+        n = grid.height.shape[0]
+        member = np.zeros(n * n, bool)
+        member[rows * n + cols] = True
+        pick = (grid.pixel_cell >= 0) & member[np.maximum(grid.pixel_cell, 0)] & (cloud.range_m <= self.steps_range_m)
+        raw = cloud.raw_points[pick]
+        local = raw[:, :2] - grid.origin.astype(np.float32)
+        height = raw[:, 2] - grid.floor_m
+        c0, bx, by = plane
+        surface = c0 + bx * local[:, 0] + by * local[:, 1]
+        # The flight's inner part: its foot and head meet flat floors and landings.
+        h_lo, h_hi = np.percentile(grid.height[rows, cols], [5, 95])
+        inner = (surface > h_lo + 0.15 * (h_hi - h_lo)) & (surface < h_hi - 0.15 * (h_hi - h_lo))
+        near = inner & (np.abs(height - surface) <= band_m)
+        if int(near.sum()) < min_points:
+            return None
+        amplitude, _ = step_amplitude(local[near].astype(np.float64), height[near].astype(np.float64), uphill,
+                                      goings_m=self._goings)
+        return amplitude
+
     @staticmethod
-    def _level_change(median_height_m: float, grid: HeightMap, uphill: np.ndarray, rows: np.ndarray,
+    def _level_change(heights_m: np.ndarray | None, grid: HeightMap, uphill: np.ndarray, rows: np.ndarray,
                       cols: np.ndarray) -> int:
-        # On the camera's floor, a surface above it leads up and one below leads down; an
-        # incline straddling the floor leads up when it rises away from the viewer.
-        if abs(median_height_m) >= 0.1:
-            return 1 if median_height_m > 0 else -1
+        # From the camera's floor: an incline whose foot is on it and which climbs leads up, one
+        # whose head is on it and which falls (into an opening) leads down; one seen wholly
+        # above or below it leads that way. Otherwise it leads up when it rises away from the viewer.
+        if heights_m is not None:
+            lo, hi = np.percentile(heights_m, [5, 95])
+            if abs(lo) <= _ON_FLOOR_M < hi:
+                return 1
+            if abs(hi) <= _ON_FLOOR_M < -lo:
+                return -1
+            if lo > _ON_FLOOR_M or hi < -_ON_FLOOR_M:
+                return 1 if lo > 0 else -1
         centre = (np.array([cols.mean(), rows.mean()]) + 0.5) * grid.cell_m
         away = centre - grid.camera_cell
         return 1 if float(away @ uphill) >= 0 else -1
+
+
+def _uphill_parts(inclined: np.ndarray, gx: np.ndarray, gy: np.ndarray, min_cells: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(rows, cols) of each connected part of ``inclined`` cells that rises one way.
+
+    An up and a down escalator side by side touch in the height map; their cells' gradients
+    point opposite ways, so each touching group is split along its dominant uphill axis.
+    """
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(inclined.astype(np.uint8), connectivity=8)
+    out = []
+    for c in range(1, count):
+        if stats[c, cv2.CC_STAT_AREA] < min_cells:
+            continue
+        part = labels == c
+        ux, uy = gx[part], gy[part]
+        # The dominant axis from doubled angles (opposite gradients add up, not cancel).
+        angle = 0.5 * np.arctan2(np.sum(2 * ux * uy), np.sum(ux * ux - uy * uy))
+        along = np.cos(angle) * gx + np.sin(angle) * gy
+        for side in (along > 0, along <= 0):
+            sub = (part & side).astype(np.uint8)
+            n, lab, st, _ = cv2.connectedComponentsWithStats(sub, connectivity=8)
+            for j in range(1, n):
+                if st[j, cv2.CC_STAT_AREA] >= min_cells:
+                    rows, cols = np.nonzero(lab == j)
+                    out.append((rows, cols))
+    return out
