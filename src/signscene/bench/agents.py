@@ -2,8 +2,9 @@
 
 :class:`SignSceneAgent` is a drop-in for their ``MyAlgorithm`` (``SetGoal``, ``ProcessScenario``);
 :class:`RandomAgent` is its chance level (the ``random`` method, whose seeded pick
-:func:`random_letter` also answers the per-query benchmark). :func:`~signscene.bench.tasks.run_task`
-runs either by the rules of the authors' harness.
+:func:`random_letter` also answers the per-query benchmark). Both keep the interface in
+:class:`HarnessAgent` and implement only :meth:`HarnessAgent.act`.
+:func:`~signscene.bench.tasks.run_task` runs either by the rules of the authors' harness.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import json
 import logging
 import os
 import zlib
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -28,7 +30,7 @@ from signscene.map.scene import SignScene
 from signscene.reason.ground import choose_option, ground, lift_pixel
 from signscene.reason.match import match_locations
 
-__all__ = ["RandomAgent", "SignSceneAgent", "default_cache_dir", "random_letter", "scenario_folder"]
+__all__ = ["HarnessAgent", "RandomAgent", "SignSceneAgent", "default_cache_dir", "random_letter", "scenario_folder"]
 
 log = logging.getLogger(__name__)
 
@@ -91,7 +93,46 @@ def _goal_text(destination: str | Sequence[str]) -> str:
     return goal
 
 
-class SignSceneAgent:
+class HarnessAgent(ABC):
+    """The authors' algorithm interface: ``SetGoal`` once per task, then ``ProcessScenario`` per step.
+
+    Subclasses implement :meth:`act`; one that remembers more of a task than the goal and
+    ``log`` (one dict per answer: ``scenario``, ``action``, ``why``) extends :meth:`Clear`.
+    """
+
+    def __init__(self) -> None:
+        self.goal: str | None = None
+        self.log: list[dict[str, Any]] = []
+
+    def SetGoal(self, destination: str | Sequence[str]) -> None:  # noqa: N802 (the authors' interface)
+        """Start a task: a destination string, or a one-element list of it (what their harness passes)."""
+        goal = _goal_text(destination)
+        self.Clear()
+        self.goal = goal
+
+    def Clear(self) -> None:  # noqa: N802
+        """Forget the goal and the log."""
+        self.goal = None
+        self.log = []
+
+    def ProcessScenario(self, root: str | Path, env: int | str, sequence: int | str) -> str:  # noqa: N802
+        """A letter of this scenario's query, ``"done"`` or ``"back"``.
+
+        Args:
+            root: the dataset root.
+            env: the environment number (``2``) or folder name (``"E2"``).
+            sequence: the scenario number (``12``) or folder name (``"S12"``).
+        """
+        if self.goal is None:
+            raise ConfigError("call SetGoal(destination) before ProcessScenario")
+        return self.act(scenario_folder(root, env, sequence))
+
+    @abstractmethod
+    def act(self, scenario_dir: Path) -> str:
+        """The answer at ``scenario_dir`` (``{root}/E<env>/S<n>``) for ``self.goal``, which is set."""
+
+
+class SignSceneAgent(HarnessAgent):
     """Our system behind the authors' algorithm interface (a drop-in for their ``MyAlgorithm``).
 
     ``SetGoal`` starts a task and resets everything the agent remembers about the last one
@@ -116,26 +157,18 @@ class SignSceneAgent:
     """
 
     def __init__(self, config: Any = None, scenes_dir: str | Path | None = None, *, strict: bool = False) -> None:
+        super().__init__()
         self.config = (config if config is not None else BenchConfig()).effective()
         self.scenes_dir = None if scenes_dir is None else Path(scenes_dir)
         self.strict = strict
         self.reasoner = reasoner_for(self.config)
-        self.goal: str | None = None
-        self.log: list[dict[str, Any]] = []
         self.tried: dict[str, set[str]] = {}
         self._scenes: dict[Path, SignScene] = {}
         self._options: dict[Path, tuple[list[str], dict[str, np.ndarray]]] = {}
 
-    def SetGoal(self, destination: str | Sequence[str]) -> None:  # noqa: N802 (the authors' interface)
-        """Start a task: a destination string, or a one-element list of it (what their harness passes)."""
-        goal = _goal_text(destination)
-        self.Clear()
-        self.goal = goal
-
     def Clear(self) -> None:  # noqa: N802
         """Forget the goal and what was tried (kept scenes stay cached)."""
-        self.goal = None
-        self.log = []
+        super().Clear()
         self.tried = {}
 
     def scene_cache_path(self, scenario_dir: Path) -> Path:
@@ -176,25 +209,15 @@ class SignSceneAgent:
             self._options[scenario_dir] = (letters, points)
         return self._options[scenario_dir]
 
-    def ProcessScenario(self, root: str | Path, env: int | str, sequence: int | str) -> str:  # noqa: N802
-        """A letter of this scenario's query, ``"done"`` or ``"back"``.
-
-        Args:
-            root: the dataset root.
-            env: the environment number (``2``) or folder name (``"E2"``).
-            sequence: the scenario number (``12``) or folder name (``"S12"``).
-        """
-        if self.goal is None:
-            raise ConfigError("call SetGoal(destination) before ProcessScenario")
-        scenario_dir = scenario_folder(root, env, sequence)
-        name = scenario_dir.name
+    def act(self, scenario_dir: Path) -> str:
+        """What :meth:`_decide` answers; ``"back"`` when it fails and ``strict`` is off."""
         try:
             return self._decide(scenario_dir)
         except SignSceneError as exc:
             if self.strict:
                 raise
             log.warning("%s: %s; answering 'back'", scenario_dir, exc)
-            self.log.append({"scenario": name, "action": "back", "why": f"error: {exc}"})
+            self.log.append({"scenario": scenario_dir.name, "action": "back", "why": f"error: {exc}"})
             return "back"
 
     def _decide(self, scenario_dir: Path) -> str:
@@ -230,34 +253,21 @@ class SignSceneAgent:
         return letter
 
 
-class RandomAgent:
+class RandomAgent(HarnessAgent):
     """Chance: at each scenario a seeded uniform pick among the query's letters and ``"done"``.
 
     The pick depends only on ``seed``, the goal, the scenario and the step, so reruns agree.
     """
 
     def __init__(self, seed: int = 0) -> None:
+        super().__init__()
         self.seed = seed
-        self.goal: str | None = None
-        self.log: list[dict[str, Any]] = []
 
-    def SetGoal(self, destination: str | Sequence[str]) -> None:  # noqa: N802 (the authors' interface)
-        goal = _goal_text(destination)
-        self.Clear()
-        self.goal = goal
-
-    def Clear(self) -> None:  # noqa: N802
-        self.goal = None
-        self.log = []
-
-    def ProcessScenario(self, root: str | Path, env: int | str, sequence: int | str) -> str:  # noqa: N802
-        if self.goal is None:
-            raise ConfigError("call SetGoal(destination) before ProcessScenario")
-        folder = scenario_folder(root, env, sequence)
-        path = folder / "VQA" / "query.json"
+    def act(self, scenario_dir: Path) -> str:
+        path = scenario_dir / "VQA" / "query.json"
         letters = list(read_query(path).letters) if path.exists() else []
         action = random_letter([*letters, "done"], seed=self.seed,
-                               key=f"{folder.parent.name}/{folder.name}/{self.goal}/{len(self.log)}")
+                               key=f"{scenario_dir.parent.name}/{scenario_dir.name}/{self.goal}/{len(self.log)}")
         assert action is not None
-        self.log.append({"scenario": folder.name, "action": action, "why": f"uniform pick among {len(letters) + 1} actions"})
+        self.log.append({"scenario": scenario_dir.name, "action": action, "why": f"uniform pick among {len(letters) + 1} actions"})
         return action
