@@ -10,17 +10,16 @@ from pathlib import Path
 
 import pytest
 
+from signscene.cli.common import add_vlm_arguments, vlm_from_args
 from signscene.errors import BackendError, ConfigError
 from signscene.vlm import (
     ScriptedVLM,
     VLMSpec,
-    add_vlm_arguments,
     create_vlm,
     known_providers,
     parse_spec,
     register_provider,
     unregister_provider,
-    vlm_from_args,
 )
 from signscene.vlm.anthropic_vlm import AnthropicVLM
 from signscene.vlm.gemini_vlm import GeminiVLM

@@ -5,17 +5,37 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from signscene.parallel import ExecutorSpec
+    from signscene.vlm.base import VLM
 
 
 def add_vlm_arguments(parser: argparse.ArgumentParser) -> None:
     """Add ``--vlm``, ``--cache-path``, ``--no-cache`` and ``--replay`` (see :mod:`signscene.vlm.registry`)."""
-    from signscene.vlm.registry import add_vlm_arguments as add
+    from signscene.vlm.cache import CACHE_ENV
+    from signscene.vlm.registry import VLM_ENV
 
-    add(parser)
+    group = parser.add_argument_group("VLM")
+    group.add_argument(
+        "--vlm",
+        metavar="SPEC",
+        default=None,
+        help=f"provider:model[@base_url], e.g. openai:gpt-5, gemini:gemini-2.5-pro, "
+        f"openai:qwen2.5-vl@http://127.0.0.1:8000/v1 (default: ${VLM_ENV})",
+    )
+    group.add_argument(
+        "--cache-path",
+        metavar="FILE",
+        default=None,
+        help=f"VLM reply cache (default: ${CACHE_ENV} or ~/.cache/signscene/vlm.sqlite)",
+    )
+    mode = group.add_mutually_exclusive_group()
+    mode.add_argument("--no-cache", action="store_true", help="do not read or write the VLM reply cache")
+    mode.add_argument(
+        "--replay", action="store_true", help="answer VLM calls only from the cache; fail on a miss (no network)"
+    )
 
 
 def add_prompts_argument(parser: argparse.ArgumentParser) -> None:
@@ -29,6 +49,13 @@ def add_prompts_argument(parser: argparse.ArgumentParser) -> None:
 
 def vlm_options_from(args: argparse.Namespace) -> dict[str, object]:
     return {"cache_path": args.cache_path, "no_cache": args.no_cache, "replay": args.replay}
+
+
+def vlm_from_args(args: argparse.Namespace, **options: Any) -> VLM:
+    """The VLM that the options of :func:`add_vlm_arguments` describe."""
+    from signscene.vlm.registry import create_vlm
+
+    return create_vlm(args.vlm, cache_path=args.cache_path, no_cache=args.no_cache, replay=args.replay, **options)
 
 
 def _executor_name(text: str) -> str:

@@ -38,13 +38,11 @@ from signscene.vlm.images import EncodedImage, ImageFormat, encode_image
 from signscene.vlm.registry import (
     VLM_ENV,
     VLMSpec,
-    add_vlm_arguments,
     create_vlm,
     known_providers,
     parse_spec,
     register_provider,
     unregister_provider,
-    vlm_from_args,
 )
 from signscene.vlm.safety import quote_untrusted, sanitize_untrusted, untrusted_blocks
 from signscene.vlm.scripted import ScriptedVLM
@@ -76,7 +74,6 @@ __all__ = [
     "VLMReply",
     "VLMRequest",
     "VLMSpec",
-    "add_vlm_arguments",
     "assistant",
     "create_vlm",
     "default_cache_path",
@@ -92,5 +89,4 @@ __all__ = [
     "user",
     "validate_choice",
     "validate_json_reply",
-    "vlm_from_args",
 ]

@@ -15,7 +15,6 @@ variable.
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import inspect
 import os
@@ -27,18 +26,16 @@ from typing import Any
 
 from signscene.errors import BackendError, ConfigError
 from signscene.vlm.base import VLM
-from signscene.vlm.cache import CACHE_ENV, VLMCache
+from signscene.vlm.cache import VLMCache
 
 __all__ = [
     "VLM_ENV",
     "VLMSpec",
-    "add_vlm_arguments",
     "create_vlm",
     "known_providers",
     "parse_spec",
     "register_provider",
     "unregister_provider",
-    "vlm_from_args",
 ]
 
 VLM_ENV = "SIGNSCENE_VLM"
@@ -199,31 +196,3 @@ def create_vlm(
     if not parsed.model:
         kwargs.pop("model")
     return factory(**kwargs)
-
-
-def add_vlm_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--vlm``, ``--cache-path``, ``--no-cache`` and ``--replay`` to a CLI parser."""
-    group = parser.add_argument_group("VLM")
-    group.add_argument(
-        "--vlm",
-        metavar="SPEC",
-        default=None,
-        help=f"provider:model[@base_url], e.g. openai:gpt-5, gemini:gemini-2.5-pro, "
-        f"openai:qwen2.5-vl@http://127.0.0.1:8000/v1 (default: ${VLM_ENV})",
-    )
-    group.add_argument(
-        "--cache-path",
-        metavar="FILE",
-        default=None,
-        help=f"VLM reply cache (default: ${CACHE_ENV} or ~/.cache/signscene/vlm.sqlite)",
-    )
-    mode = group.add_mutually_exclusive_group()
-    mode.add_argument("--no-cache", action="store_true", help="do not read or write the VLM reply cache")
-    mode.add_argument(
-        "--replay", action="store_true", help="answer VLM calls only from the cache; fail on a miss (no network)"
-    )
-
-
-def vlm_from_args(args: argparse.Namespace, **options: Any) -> VLM:
-    """The VLM that the options of :func:`add_vlm_arguments` describe."""
-    return create_vlm(args.vlm, cache_path=args.cache_path, no_cache=args.no_cache, replay=args.replay, **options)
