@@ -96,7 +96,9 @@ def test_predicted_board_matches_its_true_projection() -> None:
     (pred,) = builder.predict_signs(frame)
     true = _board_detection(ids)[0]
     assert pred.backend == "tracked" and pred.text == ""
-    np.testing.assert_allclose(pred.box_xyxy, true.box_xyxy, atol=3.0)  # pixels, at 3 m
+    x0, y0, x1, y1 = true.box_xyxy
+    mx, my = 0.1 * (x1 - x0), 0.1 * (y1 - y0)  # the crop's margin
+    np.testing.assert_allclose(pred.box_xyxy, (x0 - mx, y0 - my, x1 + mx, y1 + my), atol=3.0)  # pixels, at 3 m
     iou = (pred.mask & true.mask).sum() / (pred.mask | true.mask).sum()
     assert iou > 0.9
     # Added as a tracked observation it gives a view but does not confirm the sign.
@@ -144,7 +146,8 @@ class _NoPaths:
 def test_pipeline_runs_the_detector_on_keyframes_only(enabled: bool) -> None:
     frames = [_frame(level_camera_pose(0.05 * i, 0.01 * i, 1.5, 0.0), i)[0] for i in range(31)]
     detector = _CountingDetector()
-    config = PipelineConfig(structures=None, parser=None, keyframes=KeyframeConfig(enabled=enabled, min_sharpness_ratio=0.0))
+    config = PipelineConfig(structures=None, parser=None, keyframes=KeyframeConfig(
+        enabled=enabled, min_translation_m=0.25, min_sharpness_ratio=0.0))
     pipe = Pipeline(config, backends={"signs": detector, "paths": _NoPaths()})
     returned = [pipe.add(f) for f in frames]
     scene = pipe.scene()

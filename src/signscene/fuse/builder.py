@@ -29,6 +29,9 @@ log = logging.getLogger(__name__)
 _BIG = 1e9
 
 
+_TRACK_MARGIN = 0.1
+"""A tracked board's box extends this fraction of its projected size beyond it on each side."""
+
 _EXTENT_PERCENTILE = 2.0
 """Board extents are taken between these percentiles of its points (robust to stray points)."""
 
@@ -104,13 +107,15 @@ class SceneBuilder:
         """The fused boards that ``frame`` sees, projected from its pose (no detector call).
 
         A board is predicted when the sign detector has confirmed it
-        (``sign_min_observations``), its face is toward the camera within ``tau_angle_deg``
-        and ``tau_dist_m`` (views parsing could use), its whole rectangle projects inside the
-        image, and at least ``track_min_depth_agreement`` of the valid depth inside it lies
-        on its plane (within 3 % of the depth, at least 0.1 m): a person or a pillar in front
-        of it hides it. Each prediction is a :class:`~signscene.types.Detection` with the
-        projected rectangle as its mask and backend ``"tracked"``; :meth:`add` it with
-        ``tracked=True``.
+        (``sign_min_observations``), its face is toward the camera within
+        ``sign_max_view_angle_deg`` and ``max_depth_m`` (where a detected board would be
+        observed too), its whole rectangle projects inside the image, and at least
+        ``track_min_depth_agreement`` of the valid depth inside it lies on its plane (within
+        3 % of the depth, at least 0.1 m): a person or a pillar in front of it hides it.
+        Each prediction is a :class:`~signscene.types.Detection` with backend
+        ``"tracked"``, the projected rectangle as its mask, and as its box the rectangle's
+        bounds widened by ``_TRACK_MARGIN`` on each side (which must fit in the image too);
+        pass them to :meth:`add` as ``tracked_signs``.
         """
         cfg = self.config
         depth_m, k_depth = self._depth_for(frame, depth)
@@ -125,9 +130,9 @@ class SceneBuilder:
                 continue
             to_eye = eye - track.center
             distance = float(np.linalg.norm(to_eye))
-            if distance > cfg.tau_dist_m or distance < 1e-6:
+            if distance > cfg.max_depth_m or distance < 1e-6:
                 continue
-            if float(track.normal @ to_eye) / distance < np.cos(np.radians(cfg.tau_angle_deg)):
+            if float(track.normal @ to_eye) / distance < np.cos(np.radians(cfg.sign_max_view_angle_deg)):
                 continue
             sign = world_from_sign_frame(track.center, track.normal)
             half_w, half_h = float(track.size[0]) / 2.0, float(track.size[1]) / 2.0
@@ -138,14 +143,18 @@ class SceneBuilder:
             if (corners_c[:, 2] < 0.1).any():
                 continue
             uv = np.stack([k.fx * corners_c[:, 0] / corners_c[:, 2] + k.cx, k.fy * corners_c[:, 1] / corners_c[:, 2] + k.cy], axis=1)
-            border = 2.0
-            if (uv < border).any() or (uv[:, 0] > k.width - 1 - border).any() or (uv[:, 1] > k.height - 1 - border).any():
+            # The box (what the view's crop is cut from) has a margin: the track's size is an
+            # estimate, and a row cut off the crop is a cue lost. It must lie inside the image.
+            x0, y0, x1, y1 = float(uv[:, 0].min()), float(uv[:, 1].min()), float(uv[:, 0].max()), float(uv[:, 1].max())
+            mx, my = _TRACK_MARGIN * (x1 - x0), _TRACK_MARGIN * (y1 - y0)
+            box = (x0 - mx, y0 - my, x1 + mx, y1 + my)
+            border = 3.0
+            if box[0] <= border or box[1] <= border or box[2] >= k.width - border or box[3] >= k.height - border:
                 continue
             mask = np.zeros((k.height, k.width), dtype=np.uint8)
             cv2.fillConvexPoly(mask, np.round(uv).astype(np.int32), 1)
             if not self._depth_agrees(mask.astype(bool), depth_m, k_depth, corners_c):
                 continue
-            box = (float(uv[:, 0].min()), float(uv[:, 1].min()), float(uv[:, 0].max()), float(uv[:, 1].max()))
             out.append(Detection(label="sign", box_xyxy=box, score=1.0, backend="tracked", mask=mask.astype(bool)))
         return out
 

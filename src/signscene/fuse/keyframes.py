@@ -54,8 +54,8 @@ class KeyframeConfig:
     """
 
     enabled: bool = True
-    min_translation_m: float = 0.25
-    min_rotation_deg: float = 8.0
+    min_translation_m: float = 0.5
+    min_rotation_deg: float = 15.0
     max_interval_s: float = 1.0
     min_sharpness_ratio: float = 0.6
     sharpness_window: int = 15

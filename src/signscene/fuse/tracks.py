@@ -43,21 +43,13 @@ class SignTrack:
 
     def absorb(self, obs: SignObservation, max_views: int, keep_view: bool) -> None:
         # A board cut by the image border biases centre and size: such observations only
-        # count, unless the track has seen nothing better yet.
+        # count, unless the track has seen nothing better yet. A tracked board's mask is the
+        # track's own prediction: its extent would only echo the track's size and pull its
+        # centre, so it adds a view (and a count), not geometry.
         self.count += 1
-        self.detected += not obs.tracked
-        if not obs.truncated or self.full_count == 0:
-            if not obs.truncated and self.full_count == 0:
-                self.center, self.normal, self.size = obs.center, obs.normal, obs.size
-            else:
-                n_geom = self.full_count if not obs.truncated else self.count - 1
-                w = 1.0 / (n_geom + 1)
-                self.center = self.center + (obs.center - self.center) * w
-                normal = self.normal + (obs.normal - self.normal) * w
-                self.normal = normal / np.linalg.norm(normal)
-                self.size = self.size + (obs.size - self.size) * w
-            if not obs.truncated:
-                self.full_count += 1
+        if not obs.tracked:
+            self.detected += 1
+            self._update_geometry(obs)
         keep_view = keep_view and not obs.truncated
         if obs.text:
             self.texts[obs.text] += 1
@@ -65,6 +57,20 @@ class SignTrack:
             self.views.append((obs.view, obs.crop))
             self.views.sort(key=lambda vc: (-vc[0].rank_score, vc[0].frame_index))
             del self.views[max_views:]
+
+    def _update_geometry(self, obs: SignObservation) -> None:
+        if not obs.truncated or self.full_count == 0:
+            if not obs.truncated and self.full_count == 0:
+                self.center, self.normal, self.size = obs.center, obs.normal, obs.size
+            else:
+                n_geom = self.full_count if not obs.truncated else self.detected - 1
+                w = 1.0 / (n_geom + 1)
+                self.center = self.center + (obs.center - self.center) * w
+                normal = self.normal + (obs.normal - self.normal) * w
+                self.normal = normal / np.linalg.norm(normal)
+                self.size = self.size + (obs.size - self.size) * w
+            if not obs.truncated:
+                self.full_count += 1
 
 
 @dataclass(slots=True, kw_only=True)
