@@ -96,9 +96,7 @@ def test_predicted_board_matches_its_true_projection() -> None:
     (pred,) = builder.predict_signs(frame)
     true = _board_detection(ids)[0]
     assert pred.backend == "tracked" and pred.text == ""
-    x0, y0, x1, y1 = true.box_xyxy
-    mx, my = 0.1 * (x1 - x0), 0.1 * (y1 - y0)  # the crop's margin
-    np.testing.assert_allclose(pred.box_xyxy, (x0 - mx, y0 - my, x1 + mx, y1 + my), atol=3.0)  # pixels, at 3 m
+    np.testing.assert_allclose(pred.box_xyxy, true.box_xyxy, atol=3.0)  # pixels, at 3 m
     iou = (pred.mask & true.mask).sum() / (pred.mask | true.mask).sum()
     assert iou > 0.9
     # Added as a tracked observation it gives a view but does not confirm the sign.

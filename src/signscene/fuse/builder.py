@@ -29,9 +29,6 @@ log = logging.getLogger(__name__)
 _BIG = 1e9
 
 
-_TRACK_MARGIN = 0.1
-"""A tracked board's box extends this fraction of its projected size beyond it on each side."""
-
 _EXTENT_PERCENTILE = 2.0
 """Board extents are taken between these percentiles of its points (robust to stray points)."""
 
@@ -113,9 +110,8 @@ class SceneBuilder:
         ``track_min_depth_agreement`` of the valid depth inside it lies on its plane (within
         3 % of the depth, at least 0.1 m): a person or a pillar in front of it hides it.
         Each prediction is a :class:`~signscene.types.Detection` with backend
-        ``"tracked"``, the projected rectangle as its mask, and as its box the rectangle's
-        bounds widened by ``_TRACK_MARGIN`` on each side (which must fit in the image too);
-        pass them to :meth:`add` as ``tracked_signs``.
+        ``"tracked"`` and the projected rectangle as its mask and box; pass them to
+        :meth:`add` as ``tracked_signs``.
         """
         cfg = self.config
         depth_m, k_depth = self._depth_for(frame, depth)
@@ -143,11 +139,9 @@ class SceneBuilder:
             if (corners_c[:, 2] < 0.1).any():
                 continue
             uv = np.stack([k.fx * corners_c[:, 0] / corners_c[:, 2] + k.cx, k.fy * corners_c[:, 1] / corners_c[:, 2] + k.cy], axis=1)
-            # The box (what the view's crop is cut from) has a margin: the track's size is an
-            # estimate, and a row cut off the crop is a cue lost. It must lie inside the image.
-            x0, y0, x1, y1 = float(uv[:, 0].min()), float(uv[:, 1].min()), float(uv[:, 0].max()), float(uv[:, 1].max())
-            mx, my = _TRACK_MARGIN * (x1 - x0), _TRACK_MARGIN * (y1 - y0)
-            box = (x0 - mx, y0 - my, x1 + mx, y1 + my)
+            # The box is the rectangle's own bounds: parsing rectifies the view by fitting the
+            # board onto it, so a margin would shrink the board in its crop.
+            box = (float(uv[:, 0].min()), float(uv[:, 1].min()), float(uv[:, 0].max()), float(uv[:, 1].max()))
             border = 3.0
             if box[0] <= border or box[1] <= border or box[2] >= k.width - border or box[3] >= k.height - border:
                 continue
