@@ -162,3 +162,20 @@ def test_pipeline_runs_the_detector_on_keyframes_only(enabled: bool) -> None:
     (sign,) = scene.signs
     assert np.linalg.norm(sign.position - BOARD.center) < 0.03
     assert sign.observations == (27 if enabled else 31)
+
+
+def test_build_command_turns_keyframes_off(tmp_path, capsys) -> None:
+    import json
+
+    from signscene.cli import main
+    from signscene.io import ScenarioWriter
+
+    with ScenarioWriter(tmp_path / "S1", intrinsics=K) as writer:
+        for i in range(12):  # 0.05 m a frame at 30 frames/s: 2 keyframes by default (test above)
+            grey = np.full((K.height, K.width, 3), 128, np.uint8)  # no text: the OCR detector returns at once
+            writer.write_frame(_frame(level_camera_pose(0.05 * i, 0, 1.5, 0.0), i, rgb=grey)[0])
+    args = ["build", str(tmp_path / "S1"), "--parser", "none", "--structures", "none", "--json", "--no-keyframes",
+            "--backend-option", "signs.recognize=false", "--out", str(tmp_path / "b.signscene")]
+    assert main(args) == 0
+    every = json.loads(capsys.readouterr().out)["keyframes"]
+    assert (every["enabled"], every["frames"], every["keyframes"], every["tracked_frames"]) == (False, 12, 12, 0)

@@ -37,6 +37,8 @@ class BenchConfig:
         vlm: VLM spec for VLM parsing/reasoning.
         threshold: location match threshold (0..100).
         stride: use every n-th frame.
+        keyframes: keyframes and tracking between them (:mod:`signscene.fuse.keyframes`);
+            False runs every backend on every frame.
         max_views: views parsed per sign (``no-temporal``: 1).
         prompts: prompt set of the ``vlm`` parser: ``signscene`` (ours) or ``paper`` (the
             paper's appendix B prompts, verbatim); the summary names the set used.
@@ -58,6 +60,7 @@ class BenchConfig:
     vlm: str | None = None
     threshold: float = 90.0
     stride: int = 1
+    keyframes: bool = True
     max_views: int = 3
     prompts: str = "signscene"
     depth: str | None = None

@@ -19,6 +19,7 @@ from dataclasses import replace
 
 from signscene.bench.config import BenchConfig
 from signscene.build import BuildConfig, build_scene, resolve_structures
+from signscene.fuse.keyframes import KeyframeConfig
 from signscene.io.signgapore import Scenario
 from signscene.map.scene import SignScene
 
@@ -38,7 +39,7 @@ def build_for_method(scenario: Scenario, config: BenchConfig) -> SignScene:
     structures = resolve_structures(config.structures)
     build = BuildConfig(
         signs=config.signs, structures=structures, paths=config.paths, depth=config.depth, masks=config.masks,
-        stride=config.stride, backend_options=config.backend_options,
+        stride=config.stride, keyframes=KeyframeConfig(enabled=config.keyframes), backend_options=config.backend_options,
     )
     parse = make_scene_parser(config.parser, vlm_spec=config.vlm, vlm_options=config.vlm_options, max_views=config.max_views,
                               prompts=config.prompts)

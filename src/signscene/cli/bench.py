@@ -91,6 +91,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     config = BenchConfig(
         method=args.method, signs=args.signs, paths=args.paths, structures=args.structures, oracle=oracle,
         parser=args.parser, reasoner=args.reasoner, vlm=args.vlm, threshold=args.threshold, stride=args.stride,
+        keyframes=not args.no_keyframes,
         depth=args.depth, masks=args.masks, backend_options=backend_options_from(args, chosen),
         vlm_options=vlm_options_from(args), seed=args.seed, min_confidence=args.min_confidence, prompts=args.prompts,
     )
@@ -233,6 +234,10 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     bench.add_argument("--reasoner", choices=["geometric", "vlm"], default="geometric")
     bench.add_argument("--threshold", type=float, default=90.0, help="location match threshold (default: 90)")
     bench.add_argument("--stride", type=int, default=1, help="use every n-th frame")
+    bench.add_argument("--no-keyframes", action="store_true",
+                       help="no keyframes: every frame through every backend (default: the sign detector runs on keyframes, "
+                            "when the camera has moved 0.5 m, turned 15 degrees or 1 s has passed; the boards already "
+                            "fused are tracked between them)")
     bench.add_argument("--jobs", type=int, default=1, help="parallel workers; results do not depend on it")
     add_executor_arguments(bench)
     bench.add_argument("--resume", action="store_true", help="skip scenarios and tasks already in DIR")

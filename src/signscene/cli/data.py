@@ -215,12 +215,14 @@ def _build_many(args: argparse.Namespace, config: BuildConfig, prompts: str) -> 
 
 def _cmd_build(args: argparse.Namespace) -> int:
     from signscene.build import BuildConfig, build_scene, resolve_structures
+    from signscene.fuse.keyframes import KeyframeConfig
     from signscene.io.rosbag import open_sequence
 
     structures = resolve_structures(args.structures)
     chosen = {"signs": args.signs, "structures": structures, "paths": args.paths, "depth": args.depth, "masks": args.masks}
     config = BuildConfig(
         signs=args.signs, structures=structures, paths=args.paths, depth=args.depth, masks=args.masks, stride=args.stride,
+        keyframes=KeyframeConfig(enabled=not args.no_keyframes),
         backend_options=backend_options_from(args, chosen),
     )
     if len(args.scenario) > 1:
@@ -260,6 +262,10 @@ def _cmd_build(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2))
         return 0
     print(f"built {args.out} from {summary['frames']} frames of {scenario.root}")
+    keyframes = scene.provenance.get("keyframes") or {}
+    if keyframes.get("enabled"):
+        print(f"  keyframes: {keyframes['keyframes']} of {keyframes['frames']} frames ran every backend; "
+              f"{keyframes['tracked_frames']} tracked the fused boards ({keyframes['deferred_blurred']} deferred for blur)")
     print(f"  sign parser: {args.parser} (prompt set {prompts})")
     oracle = summary["oracle"]
     print("  backends: " + ", ".join(f"{k}={v}" for k, v in summary["backends"].items())
@@ -407,6 +413,10 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     build.add_argument("--parser", default="offline", help="sign parser: offline, vlm, agrawal, reasonnav, none (default: offline)")
     add_prompts_argument(build)
     build.add_argument("--stride", type=int, default=1, help="use every n-th frame (default: 1)")
+    build.add_argument("--no-keyframes", action="store_true",
+                       help="no keyframes: every frame through every backend (default: the sign detector runs on keyframes, "
+                            "when the camera has moved 0.5 m, turned 15 degrees or 1 s has passed; the boards already "
+                            "fused are tracked between them)")
     build.add_argument("--camera-convention", choices=["opencv", "opengl"], default="opencv", help="camera axes of the stored poses")
     build.add_argument("--json", action="store_true",
                        help="print the summary as one JSON object (several inputs: a list, with input, out and error)")

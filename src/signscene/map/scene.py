@@ -181,10 +181,12 @@ class SignScene:
         """The ``signscene build --json`` summary, world coordinates.
 
         ``backends`` names the resolved backend of each role; ``oracle`` the roles whose
-        backend read simulator truth (empty: perception only).
+        backend read simulator truth (empty: perception only); ``keyframes`` how many frames
+        ran every backend (:meth:`signscene.pipeline.Pipeline.keyframe_summary`), when known.
         """
         return {
             "frames": self.provenance.get("frames", 0),
+            "keyframes": dict(self.provenance.get("keyframes", {})),
             "signs": [
                 {
                     "id": s.id,
