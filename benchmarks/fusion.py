@@ -24,6 +24,15 @@ truth in the true world frame, which coincide at the first frame).
 * **structures** (``annotations`` detector): a true structure counts when it covered at
   least ``structure_min_points`` valid depth pixels (within ``max_depth_m``) in a frame; it is found by the fused
   structure whose footprint overlaps its true footprint most, with the right class or not.
+* **structures_geometric** (the offline ``geometric`` detector, the default ``--structures``;
+  also alone with ``--structures-only``, any detector by ``--structures``): per class
+  (escalator, stairs, lift, travelator) precision (fused structures of the class whose
+  footprint overlaps a true one of that class, over all fused of the class) and recall
+  (visible true structures, as above, overlapped by a fused one of their class); the mean and
+  median top-down OBB IoU of each recalled structure with its best-overlapping fused box; and
+  up/down accuracy over recalled escalators and stairs (see ``detector_structure_metrics``).
+  Simulate with a seed of its own (``--seed``; the query benchmark uses 0) and report the
+  tuning seeds and held-out seeds apart.
 * **paths**, for the ``seeded`` and ``geometric`` segmenters (and ``annotations``, the true
   path masks, which leaves only what fusion loses): top-down IoU of the fused path
   voxels' xy footprint (rasterised at the voxel size, closed with the 0.35 m ellipse of
@@ -54,6 +63,7 @@ truth in the true world frame, which coincide at the first frame).
   here, not even a plane 2 m in front of the camera; ``tsdf.scalable_tsdf`` says so.)
 
     python benchmarks/fusion.py [--quick] [--dataset DIR] [--jobs 2] [--no-ocr] [--no-tsdf]
+    python benchmarks/fusion.py --structures-only [--structures geometric] [--dataset DIR | --seed N]
 
 Without ``--dataset`` a small dataset is simulated into a temporary folder (one scenario of
 each of the 9 environment types; ``--quick``: mall_a, mrt and outdoors). With ``--dataset``,
@@ -421,11 +431,13 @@ def evaluate_scenario(path: str, use_ocr: bool, config: FusionConfig) -> dict[st
     if use_ocr:
         detectors["ocr"] = create("signs", "ocr")
     structure_detector = create("structures", "annotations", scenario_dir=path)
+    geometric = create("structures", "geometric")
     segmenters = {"seeded": create("paths", "seeded"), "geometric": create("paths", "geometric"),
                   "annotations": create("paths", "annotations", scenario_dir=path)}
     sign_builders = {name: SceneBuilder(config, backends={"signs": name}) for name in detectors}
     path_builders = {name: SceneBuilder(config, backends={"paths": name}) for name in segmenters}
     structure_builder = SceneBuilder(config, backends={"structures": "annotations"})
+    geometric_builder = SceneBuilder(config, backends={"structures": "geometric"})
     observed = np.zeros((0, 2), np.int64)
     sign_visible: set[int] = set()
     structure_visible: set[int] = set()
@@ -450,6 +462,10 @@ def evaluate_scenario(path: str, use_ocr: bool, config: FusionConfig) -> dict[st
             perception_s[f"signs_{name}"] += time.perf_counter() - t0
             sign_builders[name].add(frame, signs=signs)
         structure_builder.add(frame, structures=structure_detector.detect_structures(frame))
+        t0 = time.perf_counter()
+        detections = geometric.detect_structures(frame)
+        perception_s["structures_geometric"] += time.perf_counter() - t0
+        geometric_builder.add(frame, structures=detections)
         for name, seg in segmenters.items():
             t0 = time.perf_counter()
             mask = seg.segment_paths(frame)
@@ -463,6 +479,7 @@ def evaluate_scenario(path: str, use_ocr: bool, config: FusionConfig) -> dict[st
         "frames": len(scenario),
         "signs": {name: sign_metrics(b.build(), signs_truth, sign_visible, text_boards(world)) for name, b in sign_builders.items()},
         "structures": structure_metrics(structure_builder.build(), structures_truth, structure_visible),
+        "structure_detector": detector_structure_metrics(geometric_builder.build(), structures_truth, structure_visible),
         "paths": {name: path_metrics(b.build().paths, walkable, observed) for name, b in path_builders.items()},
         "perception_ms_per_frame": {k: round(1000 * v / len(scenario), 1) for k, v in perception_s.items()},
         "seconds": round(time.perf_counter() - t_start, 1),
@@ -930,6 +947,7 @@ def main() -> None:
         "signs": signs,
         "structures_found_right_class": None if right_fraction is None else round(right_fraction, 4),
         "structures": structures,
+        "structures_geometric": aggregate_detector(results),
         "path_iou": {name: {g: p[g]["iou"] for g in ("overall", "indoor", "outdoor")} for name, p in paths_report.items()},
         "paths": paths_report,
         "per_scenario": [per_scenario(r) for r in results],
