@@ -132,12 +132,12 @@ def _answers(run: Path) -> list[dict]:
 
 
 @pytest.fixture(scope="module")
-def data(ray_executor: RayExecutor, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Two tiny simulated scenarios (the cheapest settings of the tests), recorded on the Ray workers."""
+def data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Two tiny simulated scenarios (the cheapest settings of the tests)."""
     root = tmp_path_factory.mktemp("executor") / "data"
     config = DatasetConfig(seed=2, env_types=("mall_a",), scenarios_per_env=2, tasks_per_env=0,
                            record=RecordConfig(width=160, height=120, frames=4, query_walk_frames=1))
-    meta = simulate_dataset(root, config, executor=ray_executor)
+    meta = simulate_dataset(root, config)
     assert "failures" not in meta and sorted(p.name for p in (root / "E1").iterdir()) == ["S1", "S2"]
     return root
 
