@@ -19,7 +19,14 @@ from signscene.bench.config import BenchConfig
 from signscene.bench.run import run_benchmark
 from signscene.cli import main
 from signscene.errors import BackendError, ConfigError
-from signscene.parallel import ExecutorKind, ExecutorSpec, RayExecutor, TaskFailure, ordered_map, worker_cache
+from signscene.parallel import (
+    ExecutorKind,
+    ExecutorSpec,
+    RayExecutor,
+    TaskFailure,
+    ordered_map,
+    worker_cache,
+)
 from signscene.sim.dataset import DatasetConfig, simulate_dataset
 from signscene.sim.record import RecordConfig
 
