@@ -11,6 +11,7 @@ from scenes import make_frames
 
 from signscene import DataError, Pipeline, PipelineConfig
 from signscene.errors import ConfigError
+from signscene.fuse import KeyframeConfig
 from signscene.pipeline import STAGES, FrameSource
 from signscene.timing import timed
 
@@ -33,7 +34,7 @@ def test_a_list_of_frames_is_a_frame_source_and_stride_applies() -> None:
 
 
 def test_a_failing_stage_is_recorded_per_frame_or_raised_when_strict() -> None:
-    pipe = Pipeline(PipelineConfig(parser=None))
+    pipe = Pipeline(PipelineConfig(parser=None, keyframes=KeyframeConfig(enabled=False)))  # every frame runs every stage
     for frame in make_frames(3, depth_size=None):  # the geometric structure detector needs depth
         pipe.add(frame)
     assert [(f["stage"], f["frame"]) for f in pipe.failures] == [("structures", 0), ("structures", 1), ("structures", 2)]

@@ -41,6 +41,8 @@ __all__ = [
     "LocalExecutor",
     "RayExecutor",
     "TaskFailure",
+    "in_task",
+    "in_worker_process",
     "open_executor",
     "ordered_map",
     "worker_cache",
@@ -127,6 +129,27 @@ class TaskFailure:
 
 
 _WORKER_CACHE: dict[Hashable, Any] = {}
+_IN_WORKER_PROCESS = False
+_INLINE_TASKS = 0
+
+
+def _mark_worker_process() -> None:
+    global _IN_WORKER_PROCESS
+    _IN_WORKER_PROCESS = True
+
+
+def in_worker_process() -> bool:
+    """Whether this process is a worker of a multi-process executor (a local pool process or
+    a Ray actor): it shares the machine's cores with other workers, so a model backend should
+    run single-threaded (onnxruntime's spinning thread pools cost about 30 % more CPU for the
+    same detections when two processes each ask for all cores)."""
+    return _IN_WORKER_PROCESS
+
+
+def in_task() -> bool:
+    """Whether an executor's task is running here (in a worker, or inline in this process):
+    models made now may be kept in :func:`worker_cache` for the next task."""
+    return _IN_WORKER_PROCESS or _INLINE_TASKS > 0
 
 
 def worker_cache(key: Hashable, make: Callable[[], T]) -> T:
@@ -209,11 +232,15 @@ class Executor(ABC):
 
 
 def _run_inline(fn: Callable[[T], R], item: T) -> Future[R]:
+    global _INLINE_TASKS
     future: Future[R] = Future()
+    _INLINE_TASKS += 1
     try:
         future.set_result(fn(item))
     except Exception as exc:  # noqa: BLE001 - any error: map retries the task, then records a TaskFailure
         future.set_exception(exc)
+    finally:
+        _INLINE_TASKS -= 1
     return future
 
 
@@ -234,7 +261,7 @@ class LocalExecutor(Executor):
     def _start(self, n_items: int) -> None:
         self.slots = min(self.jobs, n_items)
         if self.slots > 1 and self._pool is None:
-            self._pool = ProcessPoolExecutor(max_workers=self.slots)
+            self._pool = ProcessPoolExecutor(max_workers=self.slots, initializer=_mark_worker_process)
 
     def submit(self, fn: Callable[[T], R], item: T) -> Future[R]:
         if self._pool is None:
@@ -244,7 +271,7 @@ class LocalExecutor(Executor):
         except BrokenProcessPool:
             log.warning("a worker process died; starting %d new ones", self.slots)
             self._pool.shutdown(wait=False, cancel_futures=True)
-            self._pool = ProcessPoolExecutor(max_workers=self.slots)
+            self._pool = ProcessPoolExecutor(max_workers=self.slots, initializer=_mark_worker_process)
             return self._pool.submit(fn, item)
 
     def close(self) -> None:
@@ -255,6 +282,9 @@ class LocalExecutor(Executor):
 
 class _Worker:
     """The body of a Ray actor: runs tasks in its own process, which keeps :func:`worker_cache`."""
+
+    def __init__(self) -> None:
+        _mark_worker_process()
 
     def run(self, fn: Callable[[T], R], item: T) -> R:
         return fn(item)

@@ -22,6 +22,7 @@ reads the parsing views back from the recording instead of keeping them.
 
 from __future__ import annotations
 
+import json
 import logging
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -34,6 +35,7 @@ from signscene.errors import ConfigError, DataError, SignSceneError
 from signscene.fuse import FusionConfig, SceneBuilder
 from signscene.fuse.keyframes import KeyframeConfig, KeyframeSelector
 from signscene.map.scene import SceneSign, SignParse, SignScene, SignView
+from signscene.parallel import in_task, worker_cache
 from signscene.perception import registry
 from signscene.reason.ground import Grounding, Reasoner, ground
 from signscene.reason.match import DEFAULT_MATCH_THRESHOLD
@@ -220,6 +222,9 @@ class Pipeline:
         self.frames_added = 0
 
     def _create(self, role: str, name: str, options: dict[str, dict[str, Any]]) -> Any:
+        """The backend ``name`` for ``role``; inside an executor's task (a benchmark scenario, one
+        input of a batch build) made once per worker and kept for its next tasks, since the
+        backends hold no per-stream state and models take seconds to load."""
         opts = dict(options.get(role, {}))
         if name == TRUTH_BACKEND:
             if self.root is None:
@@ -228,6 +233,10 @@ class Pipeline:
                     "give Pipeline(root=SCENARIO_DIR), or choose a perception backend"
                 )
             opts.setdefault("scenario_dir", self.root)
+            return registry.create(role, name, **opts)
+        if in_task():
+            key = ("perception", role, name, json.dumps(opts, sort_keys=True, default=repr))
+            return worker_cache(key, lambda: registry.create(role, name, **opts))
         return registry.create(role, name, **opts)
 
     @property

@@ -28,7 +28,9 @@ def create_rapidocr(
         user: what needs it, for the error message (e.g. "the 'ocr' sign detector").
         det_max_side: images are shrunk to this long side for text detection.
         box_thresh: detection box threshold.
-        num_threads: onnxruntime threads (intra and inter op).
+        num_threads: onnxruntime threads (intra and inter op); -1 lets onnxruntime decide,
+            except in a worker process of a multi-process executor, where it means 1
+            (:func:`signscene.parallel.in_worker_process`).
         text_score: lines recognised with a lower score are dropped by rapidocr.
         use_rec: load the recogniser too.
 
@@ -53,6 +55,10 @@ def create_rapidocr(
             "reinstall the pinned wheel: pip install --force-reinstall rapidocr==3.10.0"
         )
     from signscene.assets.fonts import font_path
+    from signscene.parallel import in_worker_process
+
+    if num_threads == -1 and in_worker_process():
+        num_threads = 1
 
     params = {
         "Global.use_cls": False,

@@ -99,8 +99,18 @@ def make_scene_parser(
     max_views: int = 3,
     prompts: str = "signscene",
 ) -> Callable[[SignScene, Scenario], SignScene]:
-    """A ``parse_signs`` function for :func:`signscene.build.build_scene` (arguments as :func:`make_parser`)."""
-    parser = make_parser(name, vlm_spec=vlm_spec, vlm_options=vlm_options, prompts=prompts)
+    """A ``parse_signs`` function for :func:`signscene.build.build_scene` (arguments as :func:`make_parser`).
+
+    Inside an executor's task (:func:`signscene.parallel.in_task`: a benchmark scenario) an
+    offline parser is made once per worker and kept for its next tasks (its OCR and symbol
+    models take seconds to load); a VLM parser, which counts its calls, is made each time.
+    """
+    from signscene.parallel import in_task, worker_cache
+
+    def made() -> SignParser:
+        return make_parser(name, vlm_spec=vlm_spec, vlm_options=vlm_options, prompts=prompts)
+
+    parser = worker_cache(("sign-parser", name, prompts), made) if in_task() and name != "vlm" and vlm_spec is None else made()
 
     def parse(scene: SignScene, scenario: Scenario) -> SignScene:
         return parse_scene(scene, scenario, parser, max_views=max_views)
