@@ -147,12 +147,14 @@ def build_sign_positions(recording: Path, out: Path, *extra: str) -> np.ndarray:
     """``signscene build RECORDING`` (offline detectors, no parser, no structures): the signs' centres (K, 3).
 
     OCR runs on one onnxruntime thread: the same detections, and less CPU on the suite's shared cores.
+    Every frame is a keyframe: the four views are closer together than keyframes would be, and
+    the test is of the readers' geometry, not of keyframe selection.
     """
     from signscene.cli import main
     from signscene.map.scene import SignScene
 
     assert main(["-q", "build", str(recording), "--out", str(out), "--parser", "none", "--structures", "none",
-                 "--backend-option", "signs.num_threads=1", *extra]) == 0
+                 "--backend-option", "signs.num_threads=1", "--no-keyframes", *extra]) == 0
     return np.array([s.position for s in SignScene.load(out).signs]).reshape(-1, 3)
 
 
