@@ -130,10 +130,8 @@ class VLMCache:
             return conn
         try:
             self._path.parent.mkdir(parents=True, exist_ok=True)
-            conn = sqlite3.connect(self._path, timeout=30.0, isolation_level=None, check_same_thread=False)
-            conn.execute("PRAGMA journal_mode=WAL")
-            conn.execute("PRAGMA synchronous=NORMAL")
-            conn.execute(_SCHEMA)
+            with self._lock:  # one thread of this process at a time sets up a connection
+                conn = self._open()
         except (sqlite3.Error, OSError) as exc:
             raise BackendError(
                 f"cannot open the VLM cache {self._path} ({exc}); pass another cache_path, set {CACHE_ENV}, "
@@ -144,6 +142,25 @@ class VLMCache:
         with self._lock:
             self._connections.append(conn)
         return conn
+
+    def _open(self) -> sqlite3.Connection:
+        """A new connection in WAL mode with the schema. Switching a file to WAL while another
+        process does the same answers "database is locked" at once, not after the busy
+        timeout, so that is retried for up to 30 s."""
+        deadline = time.monotonic() + 30.0
+        while True:
+            conn = sqlite3.connect(self._path, timeout=30.0, isolation_level=None, check_same_thread=False)
+            try:
+                conn.execute("PRAGMA journal_mode=WAL")
+                conn.execute("PRAGMA synchronous=NORMAL")
+                conn.execute(_SCHEMA)
+                return conn
+            except sqlite3.Error as exc:
+                conn.close()
+                locked = isinstance(exc, sqlite3.OperationalError) and "locked" in str(exc)
+                if not locked or time.monotonic() > deadline:
+                    raise
+                time.sleep(0.05)
 
     def get(self, key: str) -> CachedReply | None:
         """The cached reply for ``key``, or None."""
