@@ -17,7 +17,7 @@ from signscene.fuse.config import FusionConfig
 from signscene.fuse.fitting import fit_plane_ransac, oriented_box_gravity
 from signscene.fuse.tracks import SignObservation, SignTrack, StructureTrack, merge_duplicate_signs, merge_structure_fragments
 from signscene.fuse.voxels import VoxelCounter, unpack_keys
-from signscene.geometry import backproject_depth, transform_points, world_from_sign_frame
+from signscene.geometry import backproject_depth, invert, project_points, transform_points, world_from_sign_frame
 from signscene.instructions import StructureClass
 from signscene.map.scene import PathVoxels, SceneSign, SceneStructure, SignScene, SignView
 from signscene.types import Detection, Frame, Intrinsics
@@ -75,7 +75,7 @@ class SceneBuilder:
             depth: (H, W) float32 metres at the RGB resolution from a depth estimator; when
                 None, the frame's own (possibly lower-resolution) depth is used.
             tracked_signs: boards predicted from the pose (:meth:`predict_signs`) instead of
-                detected; they add views and geometry but do not confirm a sign.
+                detected; they add views (and counts) but neither confirm nor move a sign.
         """
         self.frames += 1
         depth_m, k = self._depth_for(frame, depth)
@@ -118,7 +118,7 @@ class SceneBuilder:
         if depth_m is None:
             return []
         k = frame.intrinsics
-        camera_from_world = np.linalg.inv(frame.world_from_camera)
+        camera_from_world = invert(frame.world_from_camera)
         eye = frame.world_from_camera[:3, 3]
         out = []
         for track in self._signs:
@@ -138,18 +138,19 @@ class SceneBuilder:
             corners_c = transform_points(camera_from_world, corners_w)
             if (corners_c[:, 2] < 0.1).any():
                 continue
-            uv = np.stack([k.fx * corners_c[:, 0] / corners_c[:, 2] + k.cx, k.fy * corners_c[:, 1] / corners_c[:, 2] + k.cy], axis=1)
+            uv, _ = project_points(corners_c, k)
             # The box is the rectangle's own bounds: parsing rectifies the view by fitting the
             # board onto it, so a margin would shrink the board in its crop.
             box = (float(uv[:, 0].min()), float(uv[:, 1].min()), float(uv[:, 0].max()), float(uv[:, 1].max()))
             border = 3.0
             if box[0] <= border or box[1] <= border or box[2] >= k.width - border or box[3] >= k.height - border:
                 continue
-            mask = np.zeros((k.height, k.width), dtype=np.uint8)
-            cv2.fillConvexPoly(mask, np.round(uv).astype(np.int32), 1)
-            if not self._depth_agrees(mask.astype(bool), depth_m, k_depth, corners_c):
+            filled = np.zeros((k.height, k.width), dtype=np.uint8)
+            cv2.fillConvexPoly(filled, np.round(uv).astype(np.int32), 1)
+            mask = filled.astype(bool)
+            if not self._depth_agrees(mask, depth_m, k_depth, corners_c):
                 continue
-            out.append(Detection(label="sign", box_xyxy=box, score=1.0, backend="tracked", mask=mask.astype(bool)))
+            out.append(Detection(label="sign", box_xyxy=box, score=1.0, backend="tracked", mask=mask))
         return out
 
     def _depth_agrees(self, mask: np.ndarray, depth: np.ndarray, k: Intrinsics, corners_c: np.ndarray) -> bool:
