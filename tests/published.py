@@ -11,7 +11,9 @@ from __future__ import annotations
 import csv
 import shutil
 import subprocess
+import tempfile
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 
 import cv2
@@ -105,22 +107,41 @@ def write_published(
     return out
 
 
-def write_published_dataset(plain_root: Path, out_root: Path, **options: object) -> Path:
-    """A whole dataset in the published form: every scenario through :func:`write_published`, tasks copied."""
+def write_published_dataset(
+    plain_root: Path, out_root: Path, *, sideways: Mapping[str, int] | None = None, **options: object
+) -> Path:
+    """A whole dataset in the published form: every scenario through :func:`write_published`, tasks copied.
+
+    Args:
+        sideways: ``"E1/S2"`` -> quarter turns: those scenarios are first held on the side
+            (:func:`write_sideways` with ``turns``), then written in the published form.
+        options: passed to :func:`write_published`.
+    """
+    sideways = dict(sideways or {})
     for env in sorted(p for p in plain_root.iterdir() if p.is_dir()):
         for child in sorted(p for p in env.iterdir() if p.is_dir()):
             target = out_root / env.name / child.name
-            if child.name.startswith("S"):
+            turns = sideways.pop(f"{env.name}/{child.name}", None)
+            if turns is not None:
+                with tempfile.TemporaryDirectory() as tmp:
+                    held = write_sideways(child, Path(tmp) / child.name, turns=turns)
+                    write_published(held, target, **options)  # type: ignore[arg-type]
+            elif child.name.startswith("S"):
                 write_published(child, target, **options)  # type: ignore[arg-type]
             else:
                 shutil.copytree(child, target)
+    if sideways:
+        raise ValueError(f"no such scenario to write sideways: {sorted(sideways)}")
     return out_root
 
 
 def write_sideways(plain: Path, out: Path, *, turns: int = 3) -> Path:
     """``plain`` as a phone held on its side records it: every picture, depth and confidence image
     turned ``turns`` counter-clockwise quarter turns (3: the world appears turned clockwise), with
-    the intrinsics, poses and query points of the turned sensor. IMU and annotations are copied."""
+    the intrinsics, poses and query points of the turned sensor. ``imu.csv`` and ``annotations/``
+    are copied as they are: the simulator's masks stay those of the upright frames the reader
+    gives back (no published form carries annotations; the ``annotations`` backends of a
+    benchmark on the copy then see the plain scenario's truth, frame for frame)."""
     from dataclasses import replace
 
     from signscene.io import Query, ScenarioWriter, open_scenario
@@ -139,7 +160,8 @@ def write_sideways(plain: Path, out: Path, *, turns: int = 3) -> Path:
             w, h = sc.intrinsics.width, sc.intrinsics.height
             writer.write_query(Query(options=tuple(
                 replace(o, point_uv=turn_point(o.point_uv, w, h, turns)) for o in sc.query.options)))
-    for name in ("imu.csv",):
-        if (plain / name).exists():
-            shutil.copy(plain / name, out / name)
+    if (plain / "imu.csv").exists():
+        shutil.copy(plain / "imu.csv", out / "imu.csv")
+    if (plain / "annotations").is_dir():
+        shutil.copytree(plain / "annotations", out / "annotations")
     return out

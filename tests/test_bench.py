@@ -324,23 +324,46 @@ def test_restated_harness_and_bench_give_the_same_task_outcomes(dataset: Path, p
 
 
 def test_published_form_gives_the_same_signs_answers_and_tasks(dataset: Path, plain_run: Path, tmp_path: Path) -> None:
-    """The dataset as the app and the authors publish it: rgb.mp4 (lossless), depth.zip, the app's CSV spellings."""
+    """The dataset as the app and the authors publish it: rgb.mp4 (lossless), depth.zip, the app's CSV spellings.
+
+    S2 and S3 are also held on the side (the world appears turned clockwise in S2, anticlockwise
+    in S3): their pictures, depth, confidence, intrinsics, poses and query points are stored
+    turned, and the reader turns them back upright.
+    """
     import harness
     from published import write_published_dataset
     from signscene.bench.agents import SignSceneAgent
+    from signscene.io import images as imio
+    from signscene.io import open_scenario
+    from signscene.io.summary import summarize
     from signscene.map.scene import SignScene
 
-    copy = write_published_dataset(dataset, tmp_path / "published", odometry_columns=15)
+    copy = write_published_dataset(dataset, tmp_path / "published", odometry_columns=15, sideways={"E1/S2": 3, "E1/S3": 1})
     assert not (copy / "E1" / "S1" / "images").exists() and (copy / "E1" / "S1" / "depth.zip").exists()
+    # Stored sideways (360 wide, 480 high), read upright: the reader says it turned them.
+    for name in ("S1", "S2", "S3"):
+        video = imio.VideoReader(copy / "E1" / name / "rgb.mp4")
+        assert (video.width, video.height) == ((480, 360) if name == "S1" else (360, 480))
+        video.close()
+    info = {s.scenario: s for s in summarize(copy).scenarios}
+    assert {k: (s.turned_deg, s.rgb_size) for k, s in info.items()} == {
+        "S1": (0, (480, 360)), "S2": (90, (480, 360)), "S3": (270, (480, 360))}
+    assert "held on its side: turned 90 deg upright" in info["S2"].notes
+    for name in ("S2", "S3"):
+        turned, upright = open_scenario(copy / "E1" / name), open_scenario(dataset / "E1" / name)
+        assert turned.query == upright.query and turned.intrinsics == upright.intrinsics
     run = tmp_path / "run"
     run_benchmark(copy, run, BenchConfig(**FAST))
-    for path in sorted((plain_run / "scenes").iterdir()):
+    scenes = sorted((plain_run / "scenes").iterdir())
+    assert [p.name for p in scenes] == ["E1_S1.signscene", "E1_S2.signscene", "E1_S3.signscene"]
+    for path in scenes:
         a, b = SignScene.load(path), SignScene.load(run / "scenes" / path.name)
         assert len(a.signs) == len(b.signs) and a.signs
         for sa, sb in zip(a.signs, b.signs, strict=True):
             np.testing.assert_allclose(sa.position, sb.position, atol=1e-6)
             assert sa.cues == sb.cues
     answers = {k: (r["answer"], r["correct"]) for k, r in _records(plain_run).items()}
+    assert {k.split("/")[1] for k in answers} == {"S1", "S2", "S3"}  # the sideways ones are asked too
     assert {k: (r["answer"], r["correct"]) for k, r in _records(run).items()} == answers
     tasks = _tasks(run)
     assert {k: (r["steps"], r["actions"]) for k, r in tasks.items()} == {
