@@ -18,6 +18,7 @@ one (a header band, rows split by rules); its four sides are fitted to the outli
 from __future__ import annotations
 
 import enum
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,6 +41,9 @@ _SAME_COLOUR = 8.0
 """Lines whose ring colours are this close (Lab) share one colour mask."""
 _MAX_QUAD_ERROR = 0.08
 """Largest 1 - IoU between a board's region and its fitted quadrilateral."""
+_JOIN_MISFIT = 0.25
+"""A region joins the board only if the outline's misfit grows by less than this share of the
+pixels it adds."""
 _CROP_MARGIN = 0.03
 """The frontal view extends this share of the board's size past its outline on every side."""
 
@@ -125,15 +129,25 @@ def _filled(region: np.ndarray) -> np.ndarray:
     return filled.astype(bool)
 
 
-def _regions(lab: np.ndarray, quads: list[np.ndarray], opening_px: int) -> tuple[list[_Region], int]:
-    """Board-coloured regions around the lines, and how many lines' regions ran into the border.
+def _colour_distance_sq(lab: np.ndarray, colour: np.ndarray) -> np.ndarray:
+    """(h, w) float32 squared Lab distance of every pixel to one colour."""
+    diff = cv2.subtract(lab, np.array([*colour.tolist(), 0.0]))
+    return cv2.transform(cv2.multiply(diff, diff), np.ones((1, 3), np.float32)).reshape(lab.shape[:2])
+
+
+def _regions(
+    lab: np.ndarray, quads: list[np.ndarray], openings_px: tuple[int, ...], tolerances: tuple[float, ...] = (_COLOUR_TOLERANCE,)
+) -> list[_Region]:
+    """Board-coloured regions around the lines, for each colour tolerance and opening size.
 
     Lines with about the same ring colour share one thresholded mask, so the cost grows with
     the number of colours, not of lines; under uneven light, lines across a board each find
-    their own part of it and the parts are joined later. An opening of ``opening_px`` cuts
-    thin bridges of the same colour between the board and its surroundings (0: none).
+    their own part of it and the parts are joined later. An opening of ``k`` pixels cuts
+    thin bridges of the same colour between the board and its surroundings (0: none); a
+    tighter tolerance parts a board from surroundings of a close colour that it touches
+    along a whole side. A region that runs into the image border is surroundings (a wall,
+    a poster's page) and is left out.
     """
-    opening = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (opening_px, opening_px)) if opening_px > 1 else None
     height, width = lab.shape[:2]
     seeds: list[tuple[int, np.ndarray, tuple[slice, slice, np.ndarray]]] = []
     for k, quad in enumerate(quads):
@@ -151,28 +165,46 @@ def _regions(lab: np.ndarray, quads: list[np.ndarray], opening_px: int) -> tuple
                 break
         else:
             clusters.append((colour, [(k, ring)]))
+    distances = [_colour_distance_sq(lab, colour) for colour, _ in clusters]
+    centres = [np.asarray(q, np.float64).mean(axis=0) for q in quads]
+    out: list[_Region] = []
+    for tolerance in tolerances:
+        masks = [(d < tolerance**2).astype(np.uint8) for d in distances]
+        for opening_px in openings_px:
+            found = _components(masks, [members for _, members in clusters], opening_px)
+            out.extend(_merged_regions(found, centres, (height, width)))
+    return out
+
+
+def _components(
+    masks: list[np.ndarray], members: list[list[tuple[int, tuple[slice, slice, np.ndarray]]]], opening_px: int
+) -> list[np.ndarray]:
+    """Per colour, the connected areas under its lines' rings that stay off the border (filled)."""
+    opening = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (opening_px, opening_px)) if opening_px > 1 else None
     found: dict[tuple[int, int], np.ndarray] = {}
-    at_border = 0
-    for c, (colour, members) in enumerate(clusters):
-        near = (np.linalg.norm(lab - colour, axis=2) < _COLOUR_TOLERANCE).astype(np.uint8)
+    for c, (near, rings) in enumerate(zip(masks, members, strict=True)):
+        height, width = near.shape
         if opening is not None:
             near = cv2.morphologyEx(near, cv2.MORPH_OPEN, opening)
         _, labels, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=4)
-        for _, (ys, xs, ring) in members:
+        for _, (ys, xs, ring) in rings:
             ring_labels = labels[ys, xs][ring]
             ring_labels = ring_labels[ring_labels > 0]
             if len(ring_labels) == 0:
                 continue
             label = int(np.bincount(ring_labels).argmax())
             x, y, w, h = stats[label, :4]
-            if x == 0 or y == 0 or x + w == width or y + h == height:
-                at_border += 1
-            elif (c, label) not in found:
+            if not (x == 0 or y == 0 or x + w == width or y + h == height) and (c, label) not in found:
                 found[(c, label)] = _filled(labels == label)
-    centres = [np.asarray(q, np.float64).mean(axis=0) for q in quads]
+    return list(found.values())
+
+
+def _merged_regions(masks: list[np.ndarray], centres: list[np.ndarray], shape: tuple[int, int]) -> list[_Region]:
+    """Regions from masks, two colours of one board (nearly the same area) made one, with their lines."""
+    height, width = shape
     regions: list[_Region] = []
-    for mask in found.values():
-        for other in regions:  # two colours of one board give nearly the same region
+    for mask in masks:
+        for other in regions:
             inter = np.count_nonzero(mask & other.mask)
             if inter > 0.5 * min(np.count_nonzero(mask), np.count_nonzero(other.mask)):
                 other.mask |= mask
@@ -181,7 +213,7 @@ def _regions(lab: np.ndarray, quads: list[np.ndarray], opening_px: int) -> tuple
             regions.append(_Region(mask=mask, lines=set()))
     for region in regions:
         region.lines = {k for k, (cx, cy) in enumerate(centres) if region.mask[min(height - 1, int(cy)), min(width - 1, int(cx))]}
-    return [r for r in regions if r.lines], at_border
+    return [r for r in regions if r.lines]
 
 
 def _closed(mask: np.ndarray, k: int) -> np.ndarray:
@@ -189,45 +221,133 @@ def _closed(mask: np.ndarray, k: int) -> np.ndarray:
     return cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_CLOSE, kernel).astype(bool)
 
 
-def _quad_error(mask: np.ndarray) -> float:
-    """1 - IoU of a region and the quadrilateral fitted to it (0: a perfect warped rectangle)."""
+def _quad_fit(mask: np.ndarray) -> tuple[float, int]:
+    """How far a region is from the quadrilateral fitted to it: 1 - IoU (0: a perfect warped
+    rectangle) and the pixels in one but not the other."""
     quad = np.round(_fit_quad(mask) - 0.5 + 0.5).astype(np.int32)
     poly = np.zeros(mask.shape, np.uint8)
     cv2.fillPoly(poly, [quad], 1)
     poly = poly.astype(bool)
     union = np.count_nonzero(poly | mask)
-    return 1.0 - np.count_nonzero(poly & mask) / max(1, union)
+    inter = np.count_nonzero(poly & mask)
+    return 1.0 - inter / max(1, union), union - inter
 
 
-def _sign_score(region: _Region, heights: np.ndarray) -> tuple[int, int]:
-    """Lines of about the same height (a sign sets its rows in one or two sizes), then area."""
-    h = heights[sorted(region.lines)]
+def _quad_error(mask: np.ndarray) -> float:
+    """1 - IoU of a region and the quadrilateral fitted to it (0: a perfect warped rectangle)."""
+    return _quad_fit(mask)[0]
+
+
+def _sign_score(region: _Region, heights: np.ndarray, areas: np.ndarray) -> tuple[float, int]:
+    """The text a region carries in lines of about one height (a sign sets its rows in one or
+    two sizes; a poster mixes many), then its area."""
+    keys = sorted(region.lines)
+    h = heights[keys]
     typical = float(np.median(h))
-    return int(np.count_nonzero(np.abs(h / typical - 1.0) <= 0.3)), int(np.count_nonzero(region.mask))
+    consistent = np.abs(h / typical - 1.0) <= 0.3
+    return float(areas[keys][consistent].sum()), int(np.count_nonzero(region.mask))
 
 
-def _board_mask(regions: list[_Region], heights: np.ndarray, k: int) -> tuple[np.ndarray, set[int]] | None:
+def _regrown(lab: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """A region grown again with its colour modelled as changing linearly across the image.
+
+    Light falls off across a board (a lamp to one side, the lens' vignette), so one colour
+    threshold keeps only the part of the board near its lines. The board's colour is fitted
+    as an affine function of position to the region's own pixels (twice, leaving out the
+    text and symbols the second time) and the region is the connected area within the
+    tolerance of that model. The input region is returned when the grown one runs into the
+    image border or does not hold most of it.
+    """
+    height, width = mask.shape
+    ys, xs = np.nonzero(mask)
+    if len(ys) < 50:
+        return mask
+    step = max(1, len(ys) // 4000)
+    ys, xs = ys[::step], xs[::step]
+    design = np.stack([np.ones(len(xs)), xs / width, ys / height], axis=1)
+    samples = lab[ys, xs].astype(np.float64)
+    keep = np.ones(len(xs), bool)
+    for _ in range(2):
+        coef, *_ = np.linalg.lstsq(design[keep], samples[keep], rcond=None)
+        keep = ((samples - design @ coef) ** 2).sum(axis=1) < _COLOUR_TOLERANCE**2
+        if np.count_nonzero(keep) < 30:
+            return mask
+    gx = (np.arange(width, dtype=np.float32) / width)[None, :, None]
+    gy = (np.arange(height, dtype=np.float32) / height)[:, None, None]
+    c = coef.astype(np.float32)
+    diff = lab - (c[0] + gx * c[1] + gy * c[2])
+    near = (np.einsum("hwc,hwc->hw", diff, diff) < _COLOUR_TOLERANCE**2).astype(np.uint8)
+    _, labels, stats, _ = cv2.connectedComponentsWithStats(near, connectivity=4)
+    inside = labels[mask]
+    inside = inside[inside > 0]
+    if len(inside) == 0:
+        return mask
+    label = int(np.bincount(inside).argmax())
+    x, y, w, h = stats[label, :4]
+    if x == 0 or y == 0 or x + w == width or y + h == height:
+        return mask
+    grown = _filled(labels == label) | mask
+    return grown if np.count_nonzero(grown & mask) >= 0.9 * np.count_nonzero(mask) else mask
+
+
+def _board_mask(
+    regions: list[_Region], heights: np.ndarray, areas: np.ndarray, k: int, lab: np.ndarray
+) -> tuple[np.ndarray, set[int]] | None:
     """The most sign-like region, joined with neighbours that keep it a quadrilateral (a
     header band of another colour, rows split by rules)."""
     if not regions:
         return None
     quad_like = [r for r in regions if _quad_error(r.mask) <= _MAX_QUAD_ERROR] or regions
-    order = sorted(quad_like, key=lambda r: _sign_score(r, heights), reverse=True)
-    board, lines = order[0].mask.copy(), set(order[0].lines)
-    error = _quad_error(_closed(board, k))
+    order = sorted(quad_like, key=lambda r: _sign_score(r, heights, areas), reverse=True)
+    seed = order[0].mask
+    grown = _regrown(lab, seed)
+    if grown is not seed and _quad_error(_closed(grown, k)) <= _quad_error(_closed(seed, k)) + 0.01:
+        seed = grown
+    board, lines = seed.copy(), set(order[0].lines)
+    closed = _closed(board, k)
+    error, misfit = _quad_fit(closed)
     rest = [r for r in regions if r is not order[0]]
+    regrown: dict[int, np.ndarray] = {}
     grown = True
     while grown and rest:
         grown = False
+        near = cv2.dilate(closed.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
         for region in rest:
-            union = _closed(board | region.mask, k)
-            union_error = _quad_error(union)
-            if union_error <= max(_MAX_QUAD_ERROR / 2, error + 0.01):
-                board, lines, error = board | region.mask, lines | region.lines, union_error
+            if not (region.mask & near).any():
+                continue
+            if id(region) not in regrown:  # a header band under the same fall of light
+                regrown[id(region)] = _regrown(lab, region.mask)
+            best = None
+            for mask in (region.mask, regrown[id(region)]):
+                union = _closed(board | mask, k)
+                union_error, union_misfit = _quad_fit(union)
+                added = np.count_nonzero(union) - np.count_nonzero(closed)
+                # A band along a whole side keeps the outline four straight sides; a neighbour
+                # that only touches the board (a poster, a panel behind it) bends the outline,
+                # and the quadrilateral around both covers much that is neither.
+                fits = union_error <= max(_MAX_QUAD_ERROR / 2, error + 0.01) and union_misfit - misfit <= _JOIN_MISFIT * max(0, added)
+                if fits and (best is None or union_error < best[0]):
+                    best = (union_error, union_misfit, union, mask)
+            if best is not None:
+                error, misfit, closed, mask = best
+                board, lines = board | mask, lines | region.lines
                 rest.remove(region)
                 grown = True
                 break
-    return _closed(board, k), lines
+    return closed, lines
+
+
+def _largest_quad(polygon: np.ndarray) -> np.ndarray:
+    """The four vertices of a convex polygon that span the largest area: a board's corners,
+    not the small steps of its outline where a header band meets the body."""
+    n = len(polygon)
+    if n == 4:
+        return polygon
+    index = np.array(list(itertools.combinations(range(n), 4)))
+    p = polygon[index]  # (m, 4, 2), each in the polygon's (convex) order
+    x, y = p[..., 0], p[..., 1]
+    area = 0.5 * np.abs((x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y).sum(axis=1))
+    return p[int(np.argmax(area))]
 
 
 def _fit_quad(mask: np.ndarray) -> np.ndarray:
@@ -237,12 +357,10 @@ def _fit_quad(mask: np.ndarray) -> np.ndarray:
     hull = cv2.convexHull(contour)
     perimeter = cv2.arcLength(hull, True)
     approx = None
-    for eps in (0.01, 0.02, 0.03, 0.05, 0.08):
-        candidate = cv2.approxPolyDP(hull, eps * perimeter, True)
-        if len(candidate) == 4:
-            approx = candidate.reshape(4, 2)
-            break
-        if len(candidate) < 4:
+    for eps in (0.005, 0.01, 0.02, 0.04):
+        candidate = cv2.approxPolyDP(hull, eps * perimeter, True).reshape(-1, 2)
+        if 4 <= len(candidate) <= 16:
+            approx = _largest_quad(candidate.astype(np.float64))
             break
     if approx is None:
         approx = cv2.boxPoints(cv2.minAreaRect(hull))
@@ -320,8 +438,9 @@ def find_board(image: np.ndarray, *, ocr: RapidOcrEngine | None = None) -> Board
     h = float(np.median(heights))
     # Without an opening the board's region keeps the thin strips between rows; with one,
     # a board that touches something of its colour comes apart from it.
-    regions = _regions(lab, quads, 0)[0] + _regions(lab, quads, max(3, int(round(0.25 * h)) | 1))[0]
-    found = _board_mask(regions, heights, max(3, int(round(0.6 * h)) | 1))
+    regions = _regions(lab, quads, (0, max(3, int(round(0.25 * h)) | 1)))
+    areas = np.array([abs(cv2.contourArea(np.asarray(q, np.float32))) for q in quads])
+    found = _board_mask(regions, heights, areas, max(3, int(round(0.6 * h)) | 1), lab)
     if found is None:
         return whole
     mask, on_board = found
