@@ -51,3 +51,26 @@ def test_a_rule_is_unbroken_and_letter_feet_are_not() -> None:
     assert RuleFinder(lab=faint, threshold=7.0).between(upper, lower)
     assert rule_between(RuleFinder(lab=faint, threshold=7.0), upper, lower)
     assert not rule_between(None, upper, lower)
+
+
+def test_a_blurred_thin_rule_is_found_and_noise_is_not() -> None:
+    import cv2
+
+    from signscene.signs.layout import rule_threshold
+
+    # Dark grey ink on a light board (contrast 84), a 1 px rule 34 units darker, blurred as a
+    # handheld photo blurs it (sigma 1.5 px): its peak is left at about 9 units, below a
+    # threshold of 12 % of the contrast (10.1).
+    rng = np.random.default_rng(1)
+    board = np.full((40, 100), 205.0, np.float32)
+    ruled = board.copy()
+    ruled[20, 12:88] -= 34
+    threshold = rule_threshold(84.0)
+    assert threshold < 0.12 * 84.0
+    upper, lower = (10.0, 0.0, 90.0, 8.0), (10.0, 32.0, 90.0, 40.0)
+    for image, has_rule in ((board, False), (ruled, True)):
+        lab = np.zeros((40, 100, 3), np.float32)
+        lab[..., 0] = cv2.GaussianBlur(image, (0, 0), 1.5)
+        lab[..., 1:] = 128
+        lab += rng.normal(0, 1.0, lab.shape).astype(np.float32)
+        assert RuleFinder(lab=lab, threshold=threshold).between(upper, lower) is has_rule

@@ -66,9 +66,18 @@ _TALL_ASPECT = 0.3
 _SPAN, _STICK_OUT = 0.8, 0.3
 """Ink inside a line's box, at least 0.8 times as tall and reaching 0.3 of its height
 beyond it, is a symbol beside two lines."""
-_RULE_DIFF, _RULE_SHARE = 7.0, 0.12
+_RULE_DIFF, _RULE_SHARE = 6.0, 0.08
 """A pixel may be part of a rule when its colour differs from the board's by this much (Lab)
-or this share of the ink's contrast, whichever is more."""
+or this share of the ink's contrast, whichever is more: a thin rule blurred by a handheld
+camera keeps only a fraction of its contrast (a 1 px rule of 30 units under a blur of
+sigma 1.5 px peaks at 8), and the rule test's unbroken run across the lines keeps noise and
+letters' feet out at this level."""
+
+
+def rule_threshold(contrast: float) -> float:
+    """Lowest colour difference (Lab) of a rule's pixels on a board whose ink differs from
+    it by ``contrast``."""
+    return max(_RULE_DIFF, _RULE_SHARE * contrast)
 _PART = 0.25
 """Pieces of a multi-part symbol are at least this many text heights, and this close."""
 
@@ -323,7 +332,7 @@ def analyse_layout(
     board, ink = _board_colours(lab, boxes)
     mask = _ink_mask(lab, board, ink)
     contrast = float(np.linalg.norm(ink - board))
-    rules = RuleFinder(lab=lab, threshold=max(_RULE_DIFF, _RULE_SHARE * contrast))
+    rules = RuleFinder(lab=lab, threshold=rule_threshold(contrast))
     # Only wide boxes are text lines for sure; a narrow one may be a symbol the detector took for a word.
     wide = [b for b in boxes if b[2] - b[0] >= 1.5 * (b[3] - b[1])]
     tall = _tall_symbols(mask, wide, typical_h, classifier, min_symbol_score) if mask is not None else []
