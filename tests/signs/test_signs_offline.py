@@ -13,7 +13,7 @@ from signscene.errors import DataError
 from signscene.geometry import se3, yaw_rotation
 from signscene.instructions import Instruction
 from signscene.signs import OfflineSignParser, parse_sign_image, rectify_view, score_sign
-from signscene.signs.photo import find_board
+from signscene.signs.board import find_board
 from signscene.signs.synthetic import camera_viewing, degrade, paint_board
 from signscene.types import Intrinsics
 

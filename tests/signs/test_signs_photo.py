@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from signscene.signs import OfflineSignParser
+from signscene.signs.board import BoardFind, find_board
 from signscene.signs.ocr import RapidOcrEngine
-from signscene.signs.photo import BoardFind, find_board, read_photo
+from signscene.signs.photo import read_photo
 from signscene.sim.board_families import get_family
 from signscene.sim.boards import BoardLayoutKind, random_board
 from signscene.sim.photos import random_photo
@@ -123,9 +124,9 @@ def test_finds_the_whole_board_under_falling_light_and_beside_a_busier_poster(
 
 
 def test_largest_quad_takes_the_corners_not_a_step_in_the_outline() -> None:
-    from signscene.signs.photo import _largest_quad
+    from signscene.signs.outline import largest_quad
 
     # A header band 2 px wider than the body makes a step on the right side.
     polygon = np.array([[0, 0], [102, 0], [102, 30], [100, 32], [100, 100], [0, 100]], np.float64)
-    quad = _largest_quad(polygon)
+    quad = largest_quad(polygon)
     assert {tuple(p) for p in quad} == {(0.0, 0.0), (102.0, 0.0), (100.0, 100.0), (0.0, 100.0)}

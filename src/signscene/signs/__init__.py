@@ -52,7 +52,7 @@ _EXPORTS = {
     "select_views": "rectify",
     "merge_parses": "merge",
     "read_sign": "pipeline",
-    "find_board": "photo",
+    "find_board": "board",
     "parse_sign_image": "photo",
     "SignScore": "metrics",
     "match_locations": "metrics",
@@ -73,12 +73,13 @@ if TYPE_CHECKING:
         project_cues,
         project_instruction,
     )
+    from signscene.signs.board import find_board
     from signscene.signs.classify import SymbolClassifier, SymbolMatch
     from signscene.signs.merge import merge_parses
     from signscene.signs.metrics import SignScore, match_locations, parse_success, score_sign
     from signscene.signs.ocr import RapidOcrEngine
     from signscene.signs.offline import OfflineSignParser
-    from signscene.signs.photo import find_board, parse_sign_image
+    from signscene.signs.photo import parse_sign_image
     from signscene.signs.pipeline import read_sign
     from signscene.signs.rectify import RectifiedView, rectify_frame, rectify_view, select_views
     from signscene.signs.text import clean_location
