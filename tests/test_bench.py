@@ -9,6 +9,7 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 import pytest
+from PIL import Image
 
 from signscene.bench.agents import random_letter
 from signscene.bench.config import BenchConfig
@@ -20,6 +21,7 @@ from signscene.bench.stats import mcnemar_exact, wilson_interval
 from signscene.bench.tasks import run_task
 from signscene.cli import main
 from signscene.io import DEAD_END, Query, QueryOption, TaskGraph, write_query
+from signscene.map.render import RenderConfig
 from signscene.sim.dataset import DatasetConfig, simulate_dataset
 from signscene.sim.record import RecordConfig
 
@@ -43,8 +45,10 @@ def test_wilson_and_mcnemar_known_values() -> None:
 
 def test_run_writes_records_summary_report_and_resumes(dataset: Path, tmp_path: Path) -> None:
     out = tmp_path / "run"
-    summary = run_benchmark(dataset, out, BenchConfig(**FAST))
+    render = RenderConfig(size_px=480)
+    summary = run_benchmark(dataset, out, BenchConfig(**FAST, render=render))
     records = [json.loads(line) for line in (out / "queries.jsonl").read_text().splitlines()]
+    assert RenderConfig(**json.loads((out / "summary.json").read_text())["config"]["render"]) == render
     assert summary["queries"]["total"] == len(records) >= 3
     assert summary["queries"]["correct"] == sum(r["correct"] for r in records)
     lo, hi = summary["queries"]["wilson95"]
@@ -55,11 +59,11 @@ def test_run_writes_records_summary_report_and_resumes(dataset: Path, tmp_path: 
     assert "paper table 1" in report and "| E1 |" in report
     for r in records:
         assert r["answer"] is None or r["answer"] in "ABCD"
-        if r.get("map_png"):
-            assert (out / r["map_png"]).exists()
+    maps = [Image.open(out / r["map_png"]).size for r in records if r.get("map_png")]
+    assert maps and set(maps) == {(480, 480)}
     # Resume: nothing is recomputed, the summary is the same.
     (out / "scenes").rename(tmp_path / "scenes-moved")
-    again = run_benchmark(dataset, out, BenchConfig(**FAST), resume=True)
+    again = run_benchmark(dataset, out, BenchConfig(**FAST, render=render), resume=True)
     assert again["queries"] == summary["queries"] and again["tasks"] == summary["tasks"]
 
 

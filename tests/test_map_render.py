@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import pytest
 
 from mapbuild import corridor, plaza, scene_from_polygon, structure, t_junction, y_junction
-from signscene.errors import DataError
-from signscene.map.render import MapFrame, extract_candidates, render_sign_map
+from signscene.errors import ConfigError, DataError
+from signscene.map.render import MapFrame, RenderConfig, extract_candidates, render_sign_map
 
 
 def _bearings(topdown) -> list[float]:  # type: ignore[no-untyped-def]
@@ -119,3 +121,22 @@ def test_render_errors() -> None:
     empty = SignScene(signs=scene.signs, structures=(), paths=PathVoxels(voxel_m=0.1, keys=np.zeros((0, 3), np.int32), hits=np.zeros(0, np.int32)))
     with pytest.raises(DataError, match="no path voxels"):
         render_sign_map(empty, 1)
+
+
+def test_render_config_has_render_sign_maps_options_and_defaults() -> None:
+    params = inspect.signature(render_sign_map).parameters
+    defaults = {name: p.default for name, p in params.items() if p.kind is inspect.Parameter.KEYWORD_ONLY}
+    assert RenderConfig().options() == defaults
+    scene = scene_from_polygon(t_junction(), sign_xy=(2.9, 0.0), sign_forward=(1.0, 0.0))
+    assert render_sign_map(scene, 1, **RenderConfig(size_px=320, margin_px=20).options()).image.shape == (320, 320, 3)
+
+
+@pytest.mark.parametrize(
+    ("options", "field"),
+    [({"size_px": -640}, "size_px"), ({"size_px": 64.5}, "size_px"), ({"max_radius_m": 0.0}, "max_radius_m"),
+     ({"inset_m": float("nan")}, "inset_m"), ({"min_region_fraction": 1.5}, "min_region_fraction"),
+     ({"margin_px": 400}, "size_px"), ({"close_m": True}, "close_m")],
+)
+def test_render_config_rejects_a_bad_value_naming_the_field(options: dict[str, float], field: str) -> None:
+    with pytest.raises(ConfigError, match=f"RenderConfig.{field}"):
+        RenderConfig(**options)

@@ -34,6 +34,7 @@ import numpy as np
 from signscene.errors import ConfigError, DataError, SignSceneError
 from signscene.fuse import FusionConfig, SceneBuilder
 from signscene.fuse.keyframes import KeyframeConfig, KeyframeSelector
+from signscene.map.render import RenderConfig
 from signscene.map.scene import SceneSign, SignParse, SignScene, SignView
 from signscene.parallel import in_task, worker_cache
 from signscene.perception import registry
@@ -132,6 +133,7 @@ class PipelineConfig(BuildConfig):
         vlm_options: options for ``create_vlm`` (``cache_path``, ``no_cache``, ``retry``...).
         max_views: best views parsed per sign (the paper's temporal filtering).
         match_threshold: fuzzy location-match threshold (0-100) for a goal.
+        render: how the map around a goal's sign is drawn for the reasoner.
     """
 
     parser: str | None = "offline"
@@ -140,6 +142,7 @@ class PipelineConfig(BuildConfig):
     vlm_options: dict[str, Any] = field(default_factory=dict)
     max_views: int = 3
     match_threshold: float = DEFAULT_MATCH_THRESHOLD
+    render: RenderConfig = field(default_factory=RenderConfig)
 
     def __post_init__(self) -> None:
         if self.stride < 1:
@@ -411,7 +414,8 @@ class Pipeline:
         Never raises for a goal that cannot be grounded: ``failures`` says why.
         """
         threshold = getattr(self.config, "match_threshold", DEFAULT_MATCH_THRESHOLD)
-        return ground(scene if scene is not None else self.scene(), goal, self.reasoner, threshold=threshold)
+        render = getattr(self.config, "render", None)
+        return ground(scene if scene is not None else self.scene(), goal, self.reasoner, threshold=threshold, render=render)
 
     def run(self, frames: FrameSource, *, on_frame: Callable[[int], None] | None = None) -> SignScene:
         """:meth:`extend` with ``frames``, then :meth:`scene`."""

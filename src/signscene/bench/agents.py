@@ -229,7 +229,7 @@ class SignSceneAgent(HarnessAgent):
         if here:
             self.log.append({"scenario": name, "action": "done", "why": f"'you are here' line {here[0].location!r}"})
             return "done"
-        g = ground(scene, self.goal, self.reasoner, threshold=self.config.threshold)
+        g = ground(scene, self.goal, self.reasoner, threshold=self.config.threshold, render=self.config.render)
         letters, points = self._query_points(scenario_dir)
         if g.subgoal is None or not letters:
             why = g.failures[0]["message"] if g.failures else ("no query" if not letters else "no subgoal")

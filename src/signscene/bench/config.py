@@ -15,6 +15,7 @@ from typing import Any
 from signscene.bench.methods import METHODS, ORACLE_STAGES, parse_oracle
 from signscene.build import TRUTH_BACKEND, resolve_structures, truth_roles
 from signscene.errors import ConfigError
+from signscene.map.render import RenderConfig
 from signscene.reason.ground import Reasoner
 
 __all__ = ["BenchConfig", "reasoner_for"]
@@ -36,6 +37,8 @@ class BenchConfig:
         reasoner: ``geometric`` or ``vlm``.
         vlm: VLM spec for VLM parsing/reasoning.
         threshold: location match threshold (0..100).
+        render: how the map around a query's matched sign is drawn (in ``summary.json`` as a
+            dict: ``RenderConfig(**summary["config"]["render"])`` gives it back).
         stride: use every n-th frame.
         keyframes: keyframes and tracking between them (:mod:`signscene.fuse.keyframes`);
             False runs every backend on every frame.
@@ -59,6 +62,7 @@ class BenchConfig:
     reasoner: str = "geometric"
     vlm: str | None = None
     threshold: float = 90.0
+    render: RenderConfig = field(default_factory=RenderConfig)
     stride: int = 1
     keyframes: bool = True
     max_views: int = 3

@@ -94,7 +94,7 @@ def run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> li
     records: list[dict[str, Any]] = []
     for q in queries:
         t1 = time.perf_counter()
-        g = ground(scene, q.destination, reasoner, threshold=config.threshold)
+        g = ground(scene, q.destination, reasoner, threshold=config.threshold, render=config.render)
         letter, dists = (None, {})
         if g.subgoal is not None and options:
             letter, dists = choose_option(g.subgoal, options)

@@ -16,134 +16,75 @@ inside the polygon so it lies on the path.
 
 from __future__ import annotations
 
+import math
 import string
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import cv2
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from signscene.errors import DataError
+from signscene.errors import ConfigError, DataError
 from signscene.geometry import invert, transform_points
 from signscene.map.scene import SceneStructure, SignScene
+from signscene.map.topdown import Candidate, MapFrame, StructureBox, TopDownMap
 
-__all__ = ["MapFrame", "Candidate", "StructureBox", "TopDownMap", "render_sign_map", "extract_candidates"]
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class MapFrame:
-    """Pixel <-> sign-frame mapping of a render: the one place where the axes flip.
-
-    The sign sits at pixel ``(cx, cy)``; ``metres_per_px`` is the scale. Sign +x (forward)
-    is image up (decreasing row), sign +y (left) is image left (decreasing column).
-    """
-
-    width: int
-    height: int
-    metres_per_px: float
-
-    @property
-    def cx(self) -> float:
-        return (self.width - 1) / 2
-
-    @property
-    def cy(self) -> float:
-        return (self.height - 1) / 2
-
-    def to_pixel(self, xy: np.ndarray) -> np.ndarray:
-        """(N, 2) sign-frame (x, y) metres -> (N, 2) pixel (col, row)."""
-        xy = np.atleast_2d(np.asarray(xy, dtype=np.float64))
-        return np.stack([self.cx - xy[:, 1] / self.metres_per_px, self.cy - xy[:, 0] / self.metres_per_px], axis=1)
-
-    def to_sign(self, px: np.ndarray) -> np.ndarray:
-        """(N, 2) pixel (col, row) -> (N, 2) sign-frame (x, y) metres."""
-        px = np.atleast_2d(np.asarray(px, dtype=np.float64))
-        return np.stack([(self.cy - px[:, 1]) * self.metres_per_px, (self.cx - px[:, 0]) * self.metres_per_px], axis=1)
+__all__ = [
+    "MapFrame", "Candidate", "StructureBox", "TopDownMap", "RenderConfig", "render_sign_map", "extract_candidates",
+]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class Candidate:
-    """A lettered frontier candidate (a path a directional instruction may refer to)."""
-
-    label: str
-    xy_sign: tuple[float, float]
-    world: tuple[float, float, float]
-    pixel: tuple[float, float]
-
-    @property
-    def bearing_rad(self) -> float:
-        """Direction from the sign, sign frame (forward 0, left +pi/2)."""
-        return float(np.arctan2(self.xy_sign[1], self.xy_sign[0]))
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class StructureBox:
-    """A structure as drawn: label ("escalator 1"), class, footprint, centre and level change
-    (+1 up, -1 down, 0 unknown or none)."""
-
-    label: str
-    cls: str
-    corners_sign: tuple[tuple[float, float], ...]
-    center_sign: tuple[float, float]
-    world: tuple[float, float, float]
-    score: float
-    level_change: int = 0
-
-
-@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
-class TopDownMap:
-    """A rendered M_2D: the picture and its vector layer.
+class RenderConfig:
+    """The options of :func:`render_sign_map`, with its defaults (``render_sign_map(scene, sign_id,
+    **config.options())``).
 
     Attributes:
-        sign_id: the sign the map is centred on.
-        world_from_sign: (4, 4) that sign's pose.
-        frame: pixel <-> sign-frame mapping.
-        image: (H, W, 3) uint8 RGB picture.
-        candidates: lettered frontier candidates.
-        structures: labelled structure boxes.
-        polygon_sign: (N, 2) simplified path polygon, sign frame, metres.
-        floor_z: height of the floor used to lift 2D points to 3D, world metres.
+        size_px: square image size, pixels (more than twice ``margin_px``).
+        max_radius_m: map content farther than this from the sign is ignored.
+        close_m: morphological closing that bridges gaps between path voxels.
+        simplify_m: polygon simplification tolerance.
+        min_region_fraction: path regions smaller than this fraction (0..1) of the largest are dropped.
+        min_protrusion_m: least depth of a concavity that separates two protrusions.
+        inset_m: candidates are placed this far inside the boundary.
+        hub_search_m: the hub is the widest free point within this distance of the sign.
+        margin_px: pixels kept free at the image border.
+
+    Raises:
+        ConfigError: a value of the wrong type or out of range; the message names the field.
     """
 
-    sign_id: int
-    world_from_sign: np.ndarray
-    frame: MapFrame
-    image: np.ndarray
-    candidates: tuple[Candidate, ...]
-    structures: tuple[StructureBox, ...]
-    polygon_sign: np.ndarray
-    floor_z: float
+    size_px: int = 640
+    max_radius_m: float = 25.0
+    close_m: float = 0.35
+    simplify_m: float = 0.25
+    min_region_fraction: float = 0.2
+    min_protrusion_m: float = 1.5
+    inset_m: float = 0.6
+    hub_search_m: float = 5.0
+    margin_px: int = 40
 
-    def labels(self) -> tuple[str, ...]:
-        return tuple(c.label for c in self.candidates) + tuple(s.label for s in self.structures)
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            integral = f.name in ("size_px", "margin_px")
+            number = isinstance(value, int) if integral else isinstance(value, (int, float)) and math.isfinite(value)
+            if not number or isinstance(value, bool):
+                raise ConfigError(f"RenderConfig.{f.name} must be {'an integer' if integral else 'a finite number'}, got {value!r}")
+            positive = f.name in ("size_px", "max_radius_m")
+            if value < 0 or (positive and value == 0):
+                raise ConfigError(f"RenderConfig.{f.name} must be {'positive' if positive else 'at least 0'}, got {value!r}")
+        if self.min_region_fraction > 1:
+            raise ConfigError(f"RenderConfig.min_region_fraction must be in [0, 1], got {self.min_region_fraction!r}")
+        if self.size_px <= 2 * self.margin_px:
+            raise ConfigError(
+                f"RenderConfig.size_px ({self.size_px}) must be more than twice margin_px ({self.margin_px}), "
+                "or nothing is left to draw in"
+            )
 
-    def position_of(self, label: str) -> tuple[float, float, float]:
-        """World position of a candidate letter or a structure label."""
-        for c in self.candidates:
-            if c.label == label:
-                return c.world
-        for s in self.structures:
-            if s.label == label:
-                return s.world
-        raise KeyError(f"{label!r} is not on this map; labels are {list(self.labels())}")
-
-    def save_png(self, path: str) -> None:
-        Image.fromarray(self.image).save(path, optimize=False, compress_level=6)
-
-    def to_json_dict(self) -> dict[str, object]:
-        return {
-            "sign_id": self.sign_id,
-            "metres_per_px": self.frame.metres_per_px,
-            "size": [self.frame.width, self.frame.height],
-            "candidates": [
-                {"label": c.label, "xy_sign": list(c.xy_sign), "position": list(c.world), "pixel": list(c.pixel)}
-                for c in self.candidates
-            ],
-            "structures": [
-                {"label": s.label, "class": s.cls, "center_sign": list(s.center_sign), "position": list(s.world), "score": s.score}
-                for s in self.structures
-            ],
-        }
+    def options(self) -> dict[str, float]:
+        """The keyword options of :func:`render_sign_map`."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 def _clean_grid(grid: np.ndarray, cell_m: float, *, close_m: float, min_region_fraction: float) -> np.ndarray:

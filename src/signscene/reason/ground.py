@@ -16,7 +16,7 @@ import numpy as np
 from signscene.errors import DataError, SignSceneError
 from signscene.geometry import transform_points
 from signscene.instructions import Instruction
-from signscene.map.render import TopDownMap, render_sign_map
+from signscene.map.render import RenderConfig, TopDownMap, render_sign_map
 from signscene.map.scene import SceneSign, SignScene
 from signscene.reason.geometric import Decision
 from signscene.reason.match import DEFAULT_MATCH_THRESHOLD, LocationMatch, best_match
@@ -98,10 +98,11 @@ def ground(
     reasoner: Reasoner,
     *,
     threshold: float = DEFAULT_MATCH_THRESHOLD,
-    render_options: dict[str, float] | None = None,
+    render: RenderConfig | None = None,
 ) -> Grounding:
     """Ground ``goal`` in ``scene``: match, render around the matched sign, reason, lift to 3D.
 
+    ``render`` sets how the map around the matched sign is drawn (default: ``RenderConfig()``).
     Never raises for a goal that cannot be grounded: the reason is in ``failures``.
     """
     match = best_match(scene, goal, threshold=threshold)
@@ -111,7 +112,7 @@ def ground(
             failures=({"stage": "match", "message": f"{goal!r} is not on any sign (threshold {threshold:g})"},),
         )
     try:
-        topdown = render_sign_map(scene, match.sign_id, **(render_options or {}))
+        topdown = render_sign_map(scene, match.sign_id, **(render or RenderConfig()).options())
     except DataError as exc:
         return Grounding(
             goal=goal, matched=match, decision=None, subgoal=None, heading_rad=None, topdown=None,

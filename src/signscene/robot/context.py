@@ -233,6 +233,7 @@ class ActiveSignScene:
     def try_ground(self, reasoner: Any = None) -> Grounding:
         """Ground the goal in :meth:`scene` with ``reasoner`` (default: the agent's); timed as a decision."""
         t0 = time.perf_counter()
-        g = ground(self.scene(), self.goal, self.reasoner if reasoner is None else reasoner, threshold=self.config.threshold)
+        g = ground(self.scene(), self.goal, self.reasoner if reasoner is None else reasoner, threshold=self.config.threshold,
+                   render=self.config.render)
         self.record.timing.decision_ms.append(1000 * (time.perf_counter() - t0))
         return g

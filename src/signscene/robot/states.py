@@ -14,6 +14,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from signscene.fuse import FusionConfig
+from signscene.map.render import RenderConfig
 from signscene.map.scene import SceneSign, SignScene
 from signscene.pipeline import Pipeline
 from signscene.reason.ground import Grounding
@@ -68,6 +69,7 @@ class ActiveConfig:
         servo_iterations: Approach-and-re-estimate rounds.
         max_explore_visits: Frontier candidates visited at most.
         threshold: Goal-to-location match threshold (0..100).
+        render: How the map around the matched sign is drawn for the reasoner.
         seen_radius_m: A detected sign this close to one already read is the same sign.
         max_sign_losses: A sign lost from the viewpoint this many times is not approached
             again (a false detection, or a board hidden from every place the robot reached;
@@ -120,6 +122,7 @@ class ActiveConfig:
     servo_iterations: int = 3
     max_explore_visits: int = 3
     threshold: float = 90.0
+    render: RenderConfig = field(default_factory=RenderConfig)
     seen_radius_m: float = 1.5
     max_sign_losses: int = 2
     arrow_tolerance_deg: float = 25.0
