@@ -29,7 +29,7 @@ from signscene.sim.people import Person, render_people
 from signscene.sim.record import RecordConfig, _glare_light
 from signscene.sim.render import Renderer, look_at
 from signscene.sim.stats import BLUR_MIN_PX, MIN_VIEW_AREA, OCCLUDED_BELOW, _entered, difficulty_statistics
-from signscene.sim.trajectory import _pose, _poses, handheld_trajectory
+from signscene.sim.trajectory import _poses, handheld_trajectory, look_along
 from signscene.sim.world import BranchKind, World
 from simworlds import SMALL, renderer, world
 
@@ -64,7 +64,7 @@ def test_batched_poses_equal_single_poses_bit_for_bit() -> None:
     rng = np.random.default_rng(4)
     eye = rng.uniform(-9, 9, (300, 3))
     yaw, pitch, roll = rng.uniform(-4, 4, 300), rng.uniform(-0.4, 0.4, 300), rng.uniform(-0.03, 0.03, 300)
-    single = np.stack([_pose(eye[i], yaw[i], pitch[i], roll[i]) for i in range(300)])
+    single = np.stack([look_along(eye[i], yaw[i], pitch[i], roll[i]) for i in range(300)])
     assert np.array_equal(_poses(eye, yaw, pitch, roll), single)
 
 

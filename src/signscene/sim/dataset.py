@@ -33,15 +33,8 @@ from signscene.parallel import Executor, ExecutorSpec, TaskFailure, ordered_map
 from signscene.sim.difficulty import Difficulty, preset
 from signscene.sim.envs import EnvType, env_spec
 from signscene.sim.generate import generate_world
-from signscene.sim.record import (
-    QUERY_VIEW_HEIGHT_M,
-    RecordConfig,
-    _query_view,
-    _visible_options,
-    default_intrinsics,
-    option_points,
-    record_scenario,
-)
+from signscene.sim.queries import QUERY_VIEW_HEIGHT_M, option_points, query_view, visible_options
+from signscene.sim.record import RecordConfig, default_intrinsics, record_scenario
 from signscene.sim.render import Renderer
 from signscene.sim.world import BranchKind, SignRow, World
 
@@ -125,8 +118,8 @@ def _visible_rows(world: World, record: RecordConfig) -> list[SignRow]:
     k = default_intrinsics(record.width, record.height, record.hfov_deg)
     renderer = Renderer(world)
     points = option_points(world, depth_m=record.option_depth_m)
-    pose = _query_view(world, renderer, k, points, QUERY_VIEW_HEIGHT_M)
-    visible = _visible_options(renderer.render(k, pose).depth, pose, k, points)
+    pose = query_view(world, renderer, k, points, QUERY_VIEW_HEIGHT_M)
+    visible = visible_options(renderer.render(k, pose).depth, pose, k, points)
     rows = [r for r in world.signs[0].rows if r.branch_id is not None and r.branch_id in visible]
     # Path branches first, then long names (a task's destination replaces the name in place,
     # so it must not be longer than the text it replaces).

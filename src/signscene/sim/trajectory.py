@@ -33,7 +33,7 @@ from signscene.sim.envs import Mount
 from signscene.sim.render import look_at
 from signscene.sim.world import BranchKind, World
 
-__all__ = ["Phase", "Keyframe", "Trajectory", "handheld_trajectory"]
+__all__ = ["Phase", "Keyframe", "Trajectory", "handheld_trajectory", "look_along"]
 
 
 class Phase(enum.StrEnum):
@@ -120,8 +120,10 @@ class Trajectory:
         return _poses(p, y + sway[0], pt + sway[1], sway[2])
 
 
-def _pose(eye: np.ndarray, yaw: float, pitch: float, roll: float) -> np.ndarray:
-    """OpenCV camera at ``eye`` looking along (yaw, pitch), rolled about its optical axis."""
+def look_along(eye: np.ndarray, yaw: float, pitch: float, roll: float) -> np.ndarray:
+    """(4, 4) ``world_from_camera`` of an OpenCV camera at ``eye`` (world, metres) looking along
+    ``yaw`` (about world z, from +x) and ``pitch`` (up positive), rolled by ``roll`` about its
+    optical axis; radians."""
     forward = np.array([math.cos(pitch) * math.cos(yaw), math.cos(pitch) * math.sin(yaw), math.sin(pitch)])
     pose = look_at(eye, eye + forward)
     c, s = math.cos(roll), math.sin(roll)
@@ -130,10 +132,10 @@ def _pose(eye: np.ndarray, yaw: float, pitch: float, roll: float) -> np.ndarray:
 
 
 def _poses(eye: np.ndarray, yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
-    """(N, 4, 4) :func:`_pose` of each row, bit for bit, without its per-call overhead.
+    """(N, 4, 4) :func:`look_along` of each row, bit for bit, without its per-call overhead.
 
     The products and quotients are vectorised; the dot products (norms), the trigonometry and
-    the 3x3 roll products stay per row, as in :func:`_pose`, so rounding is the same.
+    the 3x3 roll products stay per row, as in :func:`look_along`, so rounding is the same.
     """
     n = len(eye)
     forward = np.array([[math.cos(pt) * math.cos(yw), math.cos(pt) * math.sin(yw), math.sin(pt)]

@@ -32,7 +32,8 @@ from signscene.io import Query, QueryOption, ScenarioWriter
 from signscene.io.annotations import AnnotationWriter
 from signscene.sim.instances import InstanceKind, decode_instance
 from signscene.sim.nav.robot import SimRobot
-from signscene.sim.record import _make_query, _readable_signs, _visible_options, default_intrinsics, option_points
+from signscene.sim.queries import make_query, option_points, readable_signs, visible_options
+from signscene.sim.record import default_intrinsics
 from signscene.types import Frame
 
 __all__ = ["DecisionRecorder"]
@@ -137,9 +138,9 @@ class DecisionRecorder:
                     info["class"] = world.structures[ref.object_id].structure_class.value
                 seg.instances[int(iid)] = info
         true_pose = res.world_from_camera  # rendered from the true pose, junction frame
-        for sign in _readable_signs(world, ids, true_pose, k.width * k.height):
+        for sign in readable_signs(world, ids, true_pose, k.width * k.height):
             seg.readable[sign] = seg.readable.get(sign, 0) + 1
-        visible = _visible_options(depth, true_pose, k, seg.points)
+        visible = visible_options(depth, true_pose, k, seg.points)
         route = self.robot.nav.junctions[junction].route_branch
         key = (route in visible, len(visible), float(np.ptp([u for u, _ in visible.values()])) if visible else 0.0)
         if seg.best is None or key > seg.best[:3]:
@@ -156,7 +157,7 @@ class DecisionRecorder:
         world = nav.junctions[seg.junction].world
         read = {s for s, n in seg.readable.items() if n >= 2}
         best = None if seg.best is None else (seg.best[3], 0, seg.best[4])
-        queries, letters, query_frame = _make_query(world, best, self.max_options, read)
+        queries, letters, query_frame = make_query(world, best, self.max_options, read)
         if letters:
             assert best is not None
             seg.writer.write_query(Query(options=tuple(QueryOption(letter=l, point_uv=best[2][b], frame_id=best[0])
