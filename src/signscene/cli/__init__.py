@@ -2,7 +2,7 @@
 
 Run ``signscene --help`` or ``signscene COMMAND --help``.
 
-Commands live in :mod:`~signscene.cli.data` (info, backends, build, convert, ground, parse),
+Commands live in :mod:`~signscene.cli.data` (info, backends, convert, ground, parse), :mod:`~signscene.cli.build` (build),
 :mod:`~signscene.cli.bench` (sim, bench, compare, demo) and :mod:`~signscene.cli.navigate`
 (navigate, navigate-bench), :mod:`~signscene.cli.eval_signs` (eval-signs); shared argument helpers in
 :mod:`~signscene.cli.common`. ``view`` (the Rerun viewer) is in :mod:`~signscene.cli.view`;
