@@ -14,7 +14,7 @@ from signscene.errors import ConfigError, DataError
 from signscene.instructions import InstructionKind, meaning
 from signscene.sim.envs import EnvType, Mount, Topology, env_spec
 from signscene.sim.generate import generate_world
-from signscene.sim.signage import (
+from signscene.sim.sign_rules import (
     ARROW_TOLERANCE_RAD,
     COMPOUND_TOLERANCE_RAD,
     MIN_SEPARATION_RAD,

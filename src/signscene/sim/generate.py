@@ -31,7 +31,8 @@ from signscene.sim.distractors import place_distractors, place_occluders
 from signscene.sim.envs import EnvSpec, EnvType, Topology, env_spec, jitter_look
 from signscene.sim.layout import Layout, LayoutRejected, build_layout, level_rise_m, plan_arms
 from signscene.sim.props import place_props
-from signscene.sim.signage import ArrowRules, place_signs
+from signscene.sim.sign_rules import ArrowRules
+from signscene.sim.signage import place_signs
 from signscene.sim.structures import floor_opening, footprint, place_bay
 from signscene.sim.vocabulary import Vocabulary
 from signscene.sim.world import Branch, BranchKind, Structure, Wall, World

@@ -37,7 +37,7 @@ from signscene.io import open_scenario
 from signscene.io.annotations import Annotations, read_annotations
 from signscene.sim.distractors import DISTRACTOR_KINDS
 from signscene.sim.instances import InstanceKind, encode_instance
-from signscene.sim.signage import angle_diff, branch_bearings
+from signscene.sim.sign_rules import angle_diff, branch_bearings
 from signscene.sim.world import BranchKind, SignBoard, World
 from signscene.types import Intrinsics
 
