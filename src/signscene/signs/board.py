@@ -112,18 +112,15 @@ def _colour_distance_sq(lab: np.ndarray, colour: np.ndarray) -> np.ndarray:
     return cv2.transform(cv2.multiply(diff, diff), np.ones((1, 3), np.float32)).reshape(lab.shape[:2])
 
 
-def _regions(
-    lab: np.ndarray, quads: list[np.ndarray], openings_px: tuple[int, ...], tolerances: tuple[float, ...] = (_COLOUR_TOLERANCE,)
-) -> list[_Region]:
-    """Board-coloured regions around the lines, for each colour tolerance and opening size.
+def _regions(lab: np.ndarray, quads: list[np.ndarray], openings_px: tuple[int, ...]) -> list[_Region]:
+    """Board-coloured regions around the lines, for each opening size.
 
     Lines with about the same ring colour share one thresholded mask, so the cost grows with
     the number of colours, not of lines; under uneven light, lines across a board each find
     their own part of it and the parts are joined later. An opening of ``k`` pixels cuts
-    thin bridges of the same colour between the board and its surroundings (0: none); a
-    tighter tolerance parts a board from surroundings of a close colour that it touches
-    along a whole side. A region that runs into the image border is surroundings (a wall,
-    a poster's page) and is left out.
+    thin bridges of the same colour between the board and its surroundings (0: none). A
+    region that runs into the image border is surroundings (a wall, a poster's page) and
+    is left out.
     """
     height, width = lab.shape[:2]
     seeds: list[tuple[int, np.ndarray, tuple[slice, slice, np.ndarray]]] = []
@@ -142,14 +139,12 @@ def _regions(
                 break
         else:
             clusters.append((colour, [(k, ring)]))
-    distances = [_colour_distance_sq(lab, colour) for colour, _ in clusters]
+    masks = [(_colour_distance_sq(lab, colour) < _COLOUR_TOLERANCE**2).astype(np.uint8) for colour, _ in clusters]
     centres = [np.asarray(q, np.float64).mean(axis=0) for q in quads]
     out: list[_Region] = []
-    for tolerance in tolerances:
-        masks = [(d < tolerance**2).astype(np.uint8) for d in distances]
-        for opening_px in openings_px:
-            found = _components(masks, [members for _, members in clusters], opening_px)
-            out.extend(_merged_regions(found, centres, (height, width)))
+    for opening_px in openings_px:
+        found = _components(masks, [members for _, members in clusters], opening_px)
+        out.extend(_merged_regions(found, centres, (height, width)))
     return out
 
 
