@@ -1,43 +1,33 @@
-"""The Python API: frames in, a SignScene and grounded subgoals out.
+""":class:`Pipeline`: perception, fusion, sign reading and grounding on a stream of frames.
 
-::
-
-    from signscene import Pipeline, PipelineConfig
-    pipe = Pipeline(PipelineConfig(signs="ocr", paths="seeded"))
-    for frame in frames:                # any iterable of signscene.Frame: a Scenario, a bag, a list
-        pipe.add(frame)
-    result = pipe.ground("pharmacy")    # .subgoal (3D, world), .candidate, .sign, .map (image)
-
-:meth:`Pipeline.add` is incremental: a live robot calls it once per frame and may call
-:meth:`~Pipeline.scene` or :meth:`~Pipeline.ground` at any time. Each frame goes through the
-perception backends (sign detector, structure detector, path segmenter, optional depth
-estimator and mask refiner) and into :class:`~signscene.fuse.SceneBuilder`; the pipeline
-keeps only the frames that are among some sign's best views (the ones parsing reads), so its
-memory stays bounded on long streams. Signs are parsed when a scene is asked for, and a
-sign whose pose and views have not changed since the last call is not parsed again.
-
-``signscene build`` runs the same code through :func:`signscene.build.build_scene`, which
-reads the parsing views back from the recording instead of keeping them.
+The package docstring (:mod:`signscene.pipeline`) shows the API; the configuration types are in
+:mod:`signscene.pipeline.config`.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Callable, Iterator, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 
 from signscene.errors import ConfigError, DataError, SignSceneError
-from signscene.fuse import FusionConfig, SceneBuilder
-from signscene.fuse.keyframes import KeyframeConfig, KeyframeSelector
-from signscene.map.render import RenderConfig
+from signscene.fuse import SceneBuilder
+from signscene.fuse.keyframes import KeyframeSelector
 from signscene.map.scene import SceneSign, SignParse, SignScene, SignView
 from signscene.parallel import in_task, worker_cache
 from signscene.perception import registry
+from signscene.pipeline.config import (
+    ROLES,
+    STAGES,
+    BuildConfig,
+    FrameSource,
+    PipelineConfig,
+    resolve_structures,
+)
 from signscene.reason.ground import Grounding, Reasoner, ground
 from signscene.reason.match import DEFAULT_MATCH_THRESHOLD
 from signscene.signs.base import SignParser
@@ -45,111 +35,9 @@ from signscene.timing import timed
 from signscene.truth import TRUTH_BACKEND, truth_roles
 from signscene.types import Detection, Frame
 
-__all__ = [
-    "STAGES", "TRUTH_BACKEND", "BuildConfig", "FrameSource", "Pipeline", "PipelineConfig", "resolve_structures", "truth_roles",
-]
+__all__ = ["Pipeline"]
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class BuildConfig:
-    """Which backends build the scene, and how.
-
-    Attributes:
-        signs: sign detector name (``signscene backends`` lists them).
-        structures: structure detector name (default ``"geometric"``, the offline detector
-            of escalators and stairs from depth), or None for none; ``"annotations"``
-            (simulator truth) is an ablation that must be named.
-        paths: path segmenter name.
-        depth: depth estimator name, or None to fuse the sensor depth at its own resolution
-            (fastest; low-resolution depth is handled by the fusion).
-        masks: mask refiner name (e.g. ``"sam2"``) applied to the sign and structure
-            detections, or None to keep the detectors' own masks.
-        stride: use every n-th frame.
-        keyframes: which frames get the full perception pass; the others only track the
-            boards already fused (:mod:`signscene.fuse.keyframes`). On by default;
-            ``KeyframeConfig(enabled=False)`` runs every backend on every frame.
-        fusion: fusion parameters.
-        backend_options: extra keyword options per role, e.g. ``{"signs": {"min_score": 0.5}}``.
-    """
-
-    signs: str = "ocr"
-    structures: str | None = "geometric"
-    paths: str = "seeded"
-    depth: str | None = None
-    masks: str | None = None
-    stride: int = 1
-    keyframes: KeyframeConfig = field(default_factory=KeyframeConfig)
-    fusion: FusionConfig = field(default_factory=FusionConfig)
-    backend_options: dict[str, dict[str, Any]] = field(default_factory=dict)
-
-
-def resolve_structures(name: str | None) -> str | None:
-    """The structure detector a ``--structures`` value names: None for ``"none"``.
-
-    Raises:
-        ConfigError: for ``"auto"``, which used to mean simulator truth wherever an
-            ``annotations/`` folder existed; truth must now be asked for by name.
-    """
-    if name is None or name in ("", "none"):
-        return None
-    if name == "auto":
-        raise ConfigError(
-            "structures 'auto' is gone: it silently read the simulator's true structures; pass 'geometric' (the "
-            f"default, offline, from depth), 'none', another detector name, or '{TRUTH_BACKEND}' (simulator truth, "
-            "the same as bench --oracle structures)"
-        )
-    return name
-
-
-_ROLES = ("signs", "structures", "paths", "depth", "masks")
-
-STAGES = ("read", "keyframes", "depth", "signs", "structures", "paths", "masks", "track", "fuse", "parse")
-"""The stages timed in ``provenance["timings_s"]``, in pipeline order."""
-
-
-@runtime_checkable
-class FrameSource(Protocol):
-    """What the pipeline reads: anything that yields :class:`~signscene.types.Frame`\\ s in order.
-
-    A :class:`~signscene.io.signgapore.Scenario`, a ROS bag sequence and a plain ``list`` of
-    frames all are one.
-    """
-
-    def __iter__(self) -> Iterator[Frame]: ...
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class PipelineConfig(BuildConfig):
-    """A :class:`~signscene.build.BuildConfig` (the perception backends and fusion) plus
-    how signs are read and goals grounded.
-
-    Attributes:
-        parser: sign parser name (``offline``, ``vlm``, ``agrawal``, ``reasonnav``), or None
-            to leave the signs unread.
-        reasoner: ``geometric`` (offline) or ``vlm``.
-        vlm: VLM spec for a ``vlm`` parser or reasoner (None: ``$SIGNSCENE_VLM``).
-        vlm_options: options for ``create_vlm`` (``cache_path``, ``no_cache``, ``retry``...).
-        max_views: best views parsed per sign (the paper's temporal filtering).
-        match_threshold: fuzzy location-match threshold (0-100) for a goal.
-        render: how the map around a goal's sign is drawn for the reasoner.
-    """
-
-    parser: str | None = "offline"
-    reasoner: str = "geometric"
-    vlm: str | None = None
-    vlm_options: dict[str, Any] = field(default_factory=dict)
-    max_views: int = 3
-    match_threshold: float = DEFAULT_MATCH_THRESHOLD
-    render: RenderConfig = field(default_factory=RenderConfig)
-
-    def __post_init__(self) -> None:
-        if self.stride < 1:
-            raise ConfigError(f"stride must be at least 1, got {self.stride}")
-        if self.max_views < 1:
-            raise ConfigError(f"max_views must be at least 1, got {self.max_views}")
-
 
 _END = object()
 """What ``next`` returns at the end of a frame source."""
@@ -159,7 +47,7 @@ _Parsed = tuple[tuple[SignView, ...], tuple[Any, ...], tuple[SignParse, ...], tu
 
 
 class Pipeline:
-    """Perception, fusion, sign reading and grounding on a stream of frames (module docstring).
+    """Perception, fusion, sign reading and grounding on a stream of frames (:mod:`signscene.pipeline`).
 
     Args:
         config: backends and parameters (default: the offline, perception-only pipeline).
@@ -198,9 +86,9 @@ class Pipeline:
         self.keep_views = keep_views
         cfg = self.config
         given = dict(backends or {})
-        unknown = sorted(set(given) - set(_ROLES))
+        unknown = sorted(set(given) - set(ROLES))
         if unknown:
-            raise ConfigError(f"unknown perception role(s) {', '.join(unknown)} in backends; the roles are {', '.join(_ROLES)}")
+            raise ConfigError(f"unknown perception role(s) {', '.join(unknown)} in backends; the roles are {', '.join(ROLES)}")
         structures = resolve_structures(cfg.structures)
         names = {"signs": cfg.signs, "structures": structures, "paths": cfg.paths, "depth": cfg.depth, "masks": cfg.masks}
         made = {
@@ -211,7 +99,7 @@ class Pipeline:
         self._depth, self._masks = made["depth"], made["masks"]
         absent = {"structures": "none", "depth": "sensor-native", "masks": "detector"}
         self.backends = {
-            role: "given" if role in given else (names[role] or absent[role]) for role in _ROLES
+            role: "given" if role in given else (names[role] or absent[role]) for role in ROLES
         }
         self._builder = SceneBuilder(cfg.fusion, backends=self.backends)
         self._keyframes = KeyframeSelector(cfg.keyframes)
