@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import os
 import sys
-import time
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -23,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from signscene.errors import BackendError, ConfigError
+from signscene.timing import timed
 
 __all__ = [
     "MODELS_ENV",
@@ -196,16 +196,15 @@ class StageTimer:
     @contextmanager
     def stage(self, name: str, device: Any = None) -> Iterator[None]:
         """Time the body of a ``with`` block as one call of stage ``name``."""
-        start = time.perf_counter()
-        try:
-            yield
-        finally:
-            if device is not None and getattr(device, "type", "") == "cuda":
-                import torch
+        self._calls[name] = self._calls.get(name, 0) + 1
+        with timed(name, into=self._seconds):
+            try:
+                yield
+            finally:
+                if device is not None and getattr(device, "type", "") == "cuda":
+                    import torch
 
-                torch.cuda.synchronize(device)
-            self._seconds[name] = self._seconds.get(name, 0.0) + time.perf_counter() - start
-            self._calls[name] = self._calls.get(name, 0) + 1
+                    torch.cuda.synchronize(device)
 
     def as_dict(self) -> dict[str, dict[str, float]]:
         """``{stage: {"seconds": total, "calls": n}}``, stages in first-use order."""
