@@ -20,7 +20,6 @@ import json
 import logging
 import os
 import re
-import time
 from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
@@ -39,6 +38,7 @@ from signscene.io.signgapore import Scenario
 from signscene.map.scene import SignScene
 from signscene.parallel import Executor, ExecutorSpec, TaskFailure, ordered_map
 from signscene.reason.ground import choose_option, ground, lift_pixel
+from signscene.timing import timed
 
 __all__ = ["run_benchmark", "run_scenario", "scene_path", "slug"]
 
@@ -58,22 +58,22 @@ def run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> li
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     queries = [BenchQuery(**q) for q in query_dicts]
     out = Path(out_dir)
-    t0 = time.perf_counter()
-    try:
-        scenario = open_scenario(scenario_path, bad_poses="skip")
-        query = scenario.query  # a malformed query.json fails here: the benchmark needs its options
-    except SignSceneError as exc:
-        return [_failed(q, config, "build", str(exc)) for q in queries]
-    letters = [] if query is None else [o.letter for o in query.options]
-    if config.method == "random":
-        return _run_random(scenario, queries, config, letters)
-    try:
-        scene = build_for_method(scenario, config)
-    except SignSceneError as exc:
-        truth = _truth_instructions(scenario)
-        return [_failed(q, config, "build", str(exc), options=len(letters), truth_instruction=truth.get(q.destination))
-                for q in queries]
-    build_s = time.perf_counter() - t0
+    build: dict[str, float] = {}
+    with timed("build", into=build):
+        try:
+            scenario = open_scenario(scenario_path, bad_poses="skip")
+            query = scenario.query  # a malformed query.json fails here: the benchmark needs its options
+        except SignSceneError as exc:
+            return [_failed(q, config, "build", str(exc)) for q in queries]
+        letters = [] if query is None else [o.letter for o in query.options]
+        if config.method == "random":
+            return _run_random(scenario, queries, config, letters)
+        try:
+            scene = build_for_method(scenario, config)
+        except SignSceneError as exc:
+            truth = _truth_instructions(scenario)
+            return [_failed(q, config, "build", str(exc), options=len(letters), truth_instruction=truth.get(q.destination))
+                    for q in queries]
     path = scene_path(out, queries[0].env, queries[0].scenario)
     path.parent.mkdir(parents=True, exist_ok=True)
     scene.save(path)
@@ -93,11 +93,12 @@ def run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> li
                 option_failures.append(f"option {o.letter}: {exc}")
     records: list[dict[str, Any]] = []
     for q in queries:
-        t1 = time.perf_counter()
-        g = ground(scene, q.destination, reasoner, threshold=config.threshold, render=config.render)
-        letter, dists = (None, {})
-        if g.subgoal is not None and options:
-            letter, dists = choose_option(g.subgoal, options)
+        timings = dict(build)
+        with timed("ground", into=timings):
+            g = ground(scene, q.destination, reasoner, threshold=config.threshold, render=config.render)
+            letter, dists = (None, {})
+            if g.subgoal is not None and options:
+                letter, dists = choose_option(g.subgoal, options)
         record = {
             "key": q.key, "env": q.env, "scenario": q.scenario, "destination": q.destination,
             "truth": q.answer, "answer": letter, "correct": letter == q.answer,
@@ -110,7 +111,7 @@ def run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> li
             "subgoal": None if g.subgoal is None else [round(float(v), 3) for v in g.subgoal],
             "option_distances_m": {k: round(v, 3) for k, v in dists.items()},
             "vlm_calls": getattr(reasoner, "calls", 0),
-            "timings_s": {"build": round(build_s, 3), "ground": round(time.perf_counter() - t1, 4)},
+            "timings_s": {"build": round(timings["build"], 3), "ground": round(timings["ground"], 4)},
             "failures": list(g.failures) + [{"stage": "options", "message": m} for m in option_failures],
             "source": q.source,
         }
