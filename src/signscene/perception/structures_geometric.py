@@ -1,4 +1,4 @@
-"""Escalators and stairs from depth geometry and gravity, no learned weights.
+"""Escalators, stairs, travelators and lifts from depth geometry, gravity and edges, no learned weights.
 
 :class:`GeometricStructureDetector` back-projects a frame's depth to the z-up world, finds the
 floor the camera stands on, and reads structures off a gravity-aligned height map of the
@@ -18,10 +18,12 @@ upward-facing surfaces (cells of ``cell_m``):
   opening leads down; when no floor is seen (standing at the foot of a flight, the treads
   can fill the view), it leads up when it rises away from the viewer.
 
-Travelators (flat walkways) and lifts (doors in a wall) are not returned: a lift's doors
-stand a few centimetres proud of their wall, within the depth noise beyond a few metres,
-and a travelator's 0.1 m deck between its balustrades needs a test for the balustrades
-that this detector does not have; neither has been measured.
+* **travelators** are long, low, flat decks between balustrades
+  (:class:`~signscene.perception.walkways.WalkwayFinder`);
+* **lifts** are door-sized, centre-opening leaves in a wall, found on the wall's rectified
+  image (:class:`~signscene.perception.lift_doors.LiftDoorFinder`): their few centimetres of
+  relief are within the depth noise, so their edges decide, out to 12 m.
+
 A down escalator is seen from its own floor mostly as its balustrades (its band falls
 away out of sight), so it is found only from near its head.
 
@@ -48,6 +50,8 @@ from signscene.perception.depth_geometry import (
     estimate_floor,
     step_amplitude,
 )
+from signscene.perception.lift_doors import LiftDoorFinder
+from signscene.perception.walkways import WalkwayFinder
 from signscene.types import Detection, Frame
 
 __all__ = ["GeometricStructureDetector", "Incline"]
@@ -166,6 +170,8 @@ class GeometricStructureDetector:
         self._goings = np.arange(goings_m[0], goings_m[1] + 1e-9, 0.01)
         self.steps_range_m = float(steps_range_m)
         self.min_score = float(min_score)
+        self.walkways = WalkwayFinder()
+        self.lift_doors = LiftDoorFinder()
 
     # --- entry point ----------------------------------------------------------------------
 
@@ -193,6 +199,19 @@ class GeometricStructureDetector:
         for incline in self.inclines(cloud, tilt, grid, floor_seen=floor_seen):
             mask = grid.incline_mask(cloud, incline.cells, incline.plane)
             det = self._detection(incline.label, mask, self._incline_score(incline), width, height, incline.level_change)
+            if det is not None:
+                out.append(det)
+        for walkway in self.walkways.find(cloud, grid):
+            mask = self.walkways.mask(cloud, grid, walkway)
+            score = 0.3 + 0.7 * min(walkway.length_m / 4.0, 1.0) * walkway.rail_cover
+            det = self._detection("travelator", mask, score, width, height)
+            if det is not None:
+                out.append(det)
+        # Lift doors are told by their edges, which stay sharp farther than slopes and steps do.
+        far = self.lift_doors.max_range_m + 0.5
+        wide = cloud if far <= self.max_depth_m else depth_cloud(frame, depth, work_width=self.work_width, max_depth_m=far)
+        for door in self.lift_doors.find(frame, wide, floor.height_m):
+            det = self._detection("lift", self.lift_doors.mask(frame, door), door.score, width, height)
             if det is not None:
                 out.append(det)
         return out
