@@ -113,7 +113,7 @@ def test_distractor_boards_never_carry_a_place_name() -> None:
 @functools.cache
 def _cluttered() -> tuple[World, Renderer]:
     """A realistic world with distractor boards and a pillar in front of a sign, and its renderer."""
-    w = realistic("mall_b", 0)
+    w = realistic("mall_b", 1)
     return w, Renderer(w)
 
 
@@ -223,8 +223,8 @@ def test_glare_appears_only_at_the_mirror_angle() -> None:
 # A tiny realistic dataset: one environment, one scenario, few small frames (with a person,
 # distractor boards, blurred frames and queries at this seed).
 SIM_ARGS = ["--env", "hospital_a", "--scenarios-per-env", "1", "--tasks-per-env", "0", "--size", "128x96",
-            "--frames", "10", "--seed", "2"]
-TINY = DatasetConfig(seed=2, env_types=("hospital_a",), scenarios_per_env=1, tasks_per_env=0, difficulty="realistic",
+            "--frames", "10", "--seed", "6"]
+TINY = DatasetConfig(seed=6, env_types=("hospital_a",), scenarios_per_env=1, tasks_per_env=0, difficulty="realistic",
                      record=RecordConfig(width=128, height=96, frames=10))
 
 
@@ -272,6 +272,9 @@ def test_info_json_statistics_match_a_count_by_hand(tiny: Path, capsys: pytest.C
     assert got["people_per_scenario"] == sum(v["kind"] == "person" for v in seen) >= 1
     ads = {p.id for p in w.props if p.kind in (PropKind.AD_BOARD, PropKind.SCREEN)}
     assert got["distractor_boards_per_scenario"] == sum(v["kind"] == "prop" and v["object_id"] in ads for v in seen) >= 1
+    options = len(json.loads((scenario / "VQA" / "query.json").read_text())["answers"])
+    assert got["options_per_query"] == {"min": options, "mean": options} and options == 4
+    assert got["queries_with_4_options"] == 1.0
     blurred = [f["motion_blur_px"] >= BLUR_MIN_PX for f in effects["frames"]]
     assert got["motion_blur_fraction"] == pytest.approx(sum(blurred) / len(blurred), abs=1e-4) and any(blurred)
     # Separations and arrow errors, from the world JSON with plain numpy.

@@ -33,7 +33,7 @@ from signscene.parallel import Executor, ExecutorSpec, TaskFailure, ordered_map
 from signscene.sim.difficulty import Difficulty, preset
 from signscene.sim.envs import EnvType, env_spec
 from signscene.sim.generate import generate_world
-from signscene.sim.queries import QUERY_VIEW_HEIGHT_M, option_points, query_view, visible_options
+from signscene.sim.queries import QUERY_VIEW_HEIGHT_M, extra_places, option_points, query_view, visible_options
 from signscene.sim.record import RecordConfig, default_intrinsics, record_scenario
 from signscene.sim.render import Renderer
 from signscene.sim.world import BranchKind, SignRow, World
@@ -113,12 +113,14 @@ def _rename(world: World, renames: tuple[tuple[str, str], ...]) -> World:
     return dataclasses.replace(world, signs=signs, branches=branches)
 
 
-def _visible_rows(world: World, record: RecordConfig) -> list[SignRow]:
+def _visible_rows(world: World, record: RecordConfig, difficulty: str) -> list[SignRow]:
     """Rows of the first sign whose branch has a query option (path branches first)."""
     k = default_intrinsics(record.width, record.height, record.hfov_deg)
     renderer = Renderer(world)
     points = option_points(world, depth_m=record.option_depth_m)
-    pose = query_view(world, renderer, k, points, QUERY_VIEW_HEIGHT_M)
+    places = extra_places(world, points) if preset(difficulty).four_options else None
+    # The recording's own query view (record_scenario searches it the same way).
+    pose = query_view(world, renderer, k, points, QUERY_VIEW_HEIGHT_M, places=places, max_options=record.max_options)
     visible = visible_options(renderer.render(k, pose).depth, pose, k, points)
     rows = [r for r in world.signs[0].rows if r.branch_id is not None and r.branch_id in visible]
     # Path branches first, then long names (a task's destination replaces the name in place,
@@ -166,7 +168,7 @@ def plan_dataset(config: DatasetConfig) -> tuple[list[ScenarioPlan], list[TaskGr
             used = set().union(*(_all_names(w) for w in worlds.values()))
             steps = []
             for n in chain[:-1]:
-                rows = _visible_rows(worlds[n], config.record)
+                rows = _visible_rows(worlds[n], config.record, config.difficulty)
                 if not rows:
                     raise ConfigError(f"scenario S{n} has no sign row with a visible option; try another seed")
                 steps.append(rows[0])

@@ -9,9 +9,11 @@ fixed order, so the same arguments give a byte-identical world JSON. A draw that
 unusable layout (arms overlapping, no place for a sign that is unambiguous about every
 branch) is discarded and the generator draws again.
 
-A ``difficulty`` other than ``easy`` (:mod:`signscene.sim.difficulty`) lets arms come closer,
-allows schematic arrows, and adds distractor boards and pillars in front of signs; its extra
-draws come after the easy world's, from the same generator, so ``easy`` worlds are unchanged.
+A ``difficulty`` other than ``easy`` (:mod:`signscene.sim.difficulty`) lets arms come closer
+(and may turn one path arm into a narrow fork with its neighbour), allows schematic arrows,
+and adds distractor boards and pillars in front of signs; its extra draws (the fork's while the
+arms are planned, the rest after the easy world's) come from the same generator and are only
+made at that difficulty, so ``easy`` worlds are unchanged.
 """
 
 from __future__ import annotations
@@ -137,7 +139,8 @@ def _attempt(spec: EnvSpec, seed: int, rng: np.random.Generator, ceiling: float,
     names_t, weights = zip(*spec.topologies, strict=True)
     w = np.asarray(weights, dtype=np.float64)
     topology = Topology(names_t[int(rng.choice(len(names_t), p=w / w.sum()))])
-    plans = plan_arms(spec, topology, rng, ceiling_m=ceiling, spread=level.arm_spread)
+    plans = plan_arms(spec, topology, rng, ceiling_m=ceiling, spread=level.arm_spread,
+                      close_pair_probability=level.close_pair_probability, close_pair_deg=level.close_pair_hub_deg)
     heading = float(rng.uniform(-math.pi, math.pi))
     layout = build_layout(plans, topology, heading, rng)
     names = _Names(rng)

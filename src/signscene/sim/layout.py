@@ -9,6 +9,7 @@ goes on out of the local region) or closed by a wall (a structure bay).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -202,11 +203,28 @@ def _choose_structures(spec: EnvSpec, rng: np.random.Generator) -> list[tuple[St
     return [(o,) for o in options]
 
 
+def _close_pair(arms: list[ArmPlan], rng: np.random.Generator, gap_deg: tuple[float, float]) -> list[ArmPlan]:
+    """The arms with one path arm (not the arrival) turned to ``gap_deg`` (drawn uniformly) from
+    its nearest neighbour, away from the others: a narrow fork, as real junctions have."""
+    k = 1 + int(rng.integers(len(arms) - 1))
+    gap = float(rng.uniform(*gap_deg)) * _DEG
+    angle = arms[k].rel_angle_rad
+    offsets = [(a.rel_angle_rad - angle + math.pi) % (2 * math.pi) - math.pi for a in arms]
+    j = min((i for i in range(len(arms)) if i != k), key=lambda i: (abs(offsets[i]), i))
+    side = -1.0 if offsets[j] > 0 else 1.0  # stay on this arm's side of its neighbour
+    out = list(arms)
+    out[k] = dataclasses.replace(arms[k], rel_angle_rad=arms[j].rel_angle_rad + side * gap)
+    return out
+
+
 def plan_arms(spec: EnvSpec, topology: Topology, rng: np.random.Generator, *,
-              ceiling_m: float, spread: float = 0.0) -> list[ArmPlan]:
+              ceiling_m: float, spread: float = 0.0, close_pair_probability: float = 0.0,
+              close_pair_deg: tuple[float, float] = (30.0, 36.0)) -> list[ArmPlan]:
     """Plan the arms of a junction: arrival first, then paths, then structure bays.
 
-    ``spread`` lets arms come closer together (see :func:`_path_arms`).
+    ``spread`` lets arms come closer together (see :func:`_path_arms`). With probability
+    ``close_pair_probability`` one path arm is turned to ``close_pair_deg`` from its nearest
+    neighbour (:func:`_close_pair`); at 0 nothing is drawn for it.
 
     Raises:
         LayoutRejected: no free direction for a structure bay.
@@ -219,6 +237,8 @@ def plan_arms(spec: EnvSpec, topology: Topology, rng: np.random.Generator, *,
                       is_arrival=True)
     bays = _choose_structures(spec, rng)
     arms = [arrival, *_path_arms(spec, topology, rng, len(bays), spread)]
+    if close_pair_probability > 0 and rng.random() < close_pair_probability:
+        arms = _close_pair(arms, rng, close_pair_deg)
     for options in bays:
         taken = np.array([a.rel_angle_rad for a in arms])
         for _ in range(40):

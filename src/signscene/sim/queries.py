@@ -8,14 +8,27 @@ them (:func:`query_view`), and which of them a frame sees unoccluded with valid 
 truths (:func:`make_query`), whose destinations come only from signs the recording reads.
 :func:`~signscene.sim.record.record_scenario` and the navigation recorder
 (:mod:`signscene.sim.nav.record`) share them.
+
+The paper's queries always have four options. Where a frame sees fewer branches,
+:func:`query_options` fills the query up with *extra places* (:func:`extra_places`): floor
+points of the junction's open floor (the hub, a plaza; outdoors also the lawn beside the
+paths) that lie in no branch's corridor, at least ``EXTRA_MIN_GAP_M`` from every branch's
+option point. A place is added when it is that far from every option already taken and seen at
+least ``EXTRA_MIN_ANGLE_DEG`` away from each of them; among those, the one seen furthest from
+its nearest option. The rule is geometric, from the world and the frame alone: it never looks
+at which branch a query's answer is, and an extra place is never an answer. Option ids are a
+branch id (``>= 0``) or, for an extra place, a negative id (its key in :func:`extra_places`).
 """
 
 from __future__ import annotations
 
+import math
 import string
+from collections.abc import Sequence
 
 import numpy as np
-from shapely.geometry import LineString, Point
+from shapely.geometry import LineString, Point, Polygon
+from shapely.ops import substring, unary_union
 
 from signscene.geometry import invert, project_points, transform_points
 from signscene.io.annotations import QueryTruth
@@ -27,7 +40,9 @@ from signscene.types import Intrinsics
 
 __all__ = [
     "QUERY_VIEW_HEIGHT_M", "READABLE_MAX_ANGLE_DEG", "READABLE_MIN_AREA", "READABLE_MIN_FRAMES",
-    "option_points", "visible_options", "query_view", "readable_signs", "make_query",
+    "EXTRA_MIN_GAP_M", "EXTRA_MIN_ANGLE_DEG", "EXTRA_GRID_M",
+    "option_points", "extra_places", "visible_options", "branch_choice", "query_options", "query_view",
+    "readable_signs", "make_query",
 ]
 
 QUERY_VIEW_HEIGHT_M = 1.5
@@ -38,6 +53,12 @@ READABLE_MIN_AREA = 0.004
 """... covering at least this fraction of the image (about 1200 pixels at 640x480) ..."""
 READABLE_MIN_FRAMES = 2
 """... in at least this many frames. Queries ask only for places on signs read so."""
+EXTRA_MIN_GAP_M = 2.0
+"""An extra place lies at least this far (floor distance) from every other option."""
+EXTRA_MIN_ANGLE_DEG = 15.0
+"""... and is seen at least this far (angle between the viewing rays) from each of them."""
+EXTRA_GRID_M = 0.75
+"""Spacing of the floor grid that extra places are taken from."""
 
 
 def option_points(world: World, *, depth_m: float) -> dict[int, np.ndarray]:
@@ -53,6 +74,55 @@ def option_points(world: World, *, depth_m: float) -> dict[int, np.ndarray]:
         xy = (at.x, at.y)
         points[b.id] = np.array([xy[0], xy[1], 0.0])
     return points
+
+
+def _corridors(world: World) -> Polygon:
+    """Floor that counts as one of the branches: each path's strip from 1 m before its entry on
+    (0.25 m wider each side; outdoors, where the lawn beside a path is open, 1 m), each
+    structure's footprint grown by 1 m and its foot's surroundings."""
+    margin = 1.0 if world.outdoor else 0.25
+    parts = []
+    for b in world.branches:
+        if b.kind is BranchKind.STRUCTURE:
+            foot = Point(b.entry_point[:2]).buffer(max(1.5, b.width_m / 2))
+            parts.append(foot if b.structure_id is None else
+                         foot.union(world.structures[b.structure_id].box.footprint().buffer(1.0)))
+            continue
+        line = LineString(b.centreline_xy)
+        start = max(0.0, line.project(Point(b.entry_point[:2])) - 1.0)
+        parts.append(substring(line, start, line.length).buffer(b.width_m / 2 + margin, cap_style="flat"))
+    return unary_union(parts)
+
+
+def extra_places(world: World, points: dict[int, np.ndarray]) -> dict[int, np.ndarray]:
+    """Candidate extra options: 3D floor points of the junction's open floor that are no branch.
+
+    Points of an ``EXTRA_GRID_M`` grid around the hub, out to 3 m past the furthest option point
+    in ``points`` (the branch option points), that stand on the walkable floor at least 0.6 m
+    from its edge (outdoors: on the lawn or paving within 3 m of the paths), outside every
+    branch's corridor and half a metre clear of every prop, and at least ``EXTRA_MIN_GAP_M`` from
+    every point of ``points``. Keys are ``-1, -2, ...`` in grid order (rows of x, then y); values (3,) world.
+    Deterministic in the world; nothing about the answers is used.
+    """
+    if not points:
+        return {}
+    reach = max(float(np.hypot(p[0], p[1])) for p in points.values()) + 3.0
+    ground = world.floor.buffer(3.0) if world.outdoor else world.walkable.buffer(-0.6)
+    blocked = _corridors(world)
+    if world.props:
+        blocked = blocked.union(unary_union([p.box.footprint().buffer(0.5) for p in world.props]))
+    taken = np.array([p[:2] for p in points.values()])
+    n = int(reach // EXTRA_GRID_M)
+    out: dict[int, np.ndarray] = {}
+    for i in range(-n, n + 1):
+        for j in range(-n, n + 1):
+            xy = np.array([i * EXTRA_GRID_M, j * EXTRA_GRID_M])
+            if np.hypot(*xy) > reach or np.linalg.norm(taken - xy, axis=1).min() < EXTRA_MIN_GAP_M:
+                continue
+            at = Point(*xy)
+            if ground.contains(at) and not blocked.contains(at):
+                out[-1 - len(out)] = np.array([xy[0], xy[1], 0.0])
+    return out
 
 
 def visible_options(
@@ -75,17 +145,78 @@ def visible_options(
     return out
 
 
-def query_view(world: World, renderer: Renderer, k: Intrinsics, points: dict[int, np.ndarray], height_m: float) -> np.ndarray:
+def branch_choice(world: World, visible: dict[int, tuple[float, float]], max_options: int) -> list[int]:
+    """The visible branches a query letters: those the signs send people to first, then the
+    others (lowest id first), at most ``max_options``; extra places (negative ids) are left out."""
+    named = {r.branch_id for s in world.signs for r in s.rows if r.branch_id is not None}
+    return sorted((b for b in visible if b >= 0), key=lambda b: (b not in named, b))[:max_options]
+
+
+def _extra_choice(eye: np.ndarray, taken: Sequence[np.ndarray], places: dict[int, np.ndarray],
+                  candidates: Sequence[int], count: int) -> list[int]:
+    """Up to ``count`` of ``candidates`` (keys of ``places``) added to the options at ``taken``,
+    seen from ``eye`` (see the module docstring for the rule)."""
+    def ray(p: np.ndarray) -> np.ndarray:
+        d = p - eye
+        return d / np.linalg.norm(d)
+
+    rays = [ray(p) for p in taken]
+    at = [np.asarray(p) for p in taken]
+    min_angle = math.radians(EXTRA_MIN_ANGLE_DEG)
+    chosen: list[int] = []
+    while len(chosen) < count:
+        best, best_angle = None, -1.0
+        for c in candidates:
+            p = places[c]
+            if c in chosen or any(np.linalg.norm(p[:2] - q[:2]) < EXTRA_MIN_GAP_M for q in at):
+                continue
+            r = ray(p)
+            angle = min((math.acos(float(np.clip(r @ q, -1.0, 1.0))) for q in rays), default=math.pi)
+            if angle >= min_angle and angle > best_angle:
+                best, best_angle = c, angle
+        if best is None:
+            break
+        chosen.append(best)
+        rays.append(ray(places[best]))
+        at.append(places[best])
+    return chosen
+
+
+def query_options(
+    world: World, depth: np.ndarray, pose: np.ndarray, k: Intrinsics, points: dict[int, np.ndarray],
+    places: dict[int, np.ndarray] | None, max_options: int,
+) -> dict[int, tuple[float, float]]:
+    """The options a frame can show: its visible branches (:func:`visible_options`) and, with
+    ``places`` (:func:`extra_places`), extra places filling the query up to ``max_options``.
+
+    Returns option id -> image point (the branches all visible ones, as :func:`make_query`
+    chooses among them; the extra places those chosen for :func:`branch_choice`'s branches).
+    """
+    visible = visible_options(depth, pose, k, points)
+    if not places:
+        return visible
+    branches = branch_choice(world, visible, max_options)
+    seen = visible_options(depth, pose, k, places)
+    extra = _extra_choice(pose[:3, 3], [points[b] for b in branches], places, list(seen),
+                          max_options - len(branches))
+    return {**visible, **{e: seen[e] for e in extra}}
+
+
+def query_view(world: World, renderer: Renderer, k: Intrinsics, points: dict[int, np.ndarray], height_m: float,
+               *, places: dict[int, np.ndarray] | None = None, max_options: int = 4) -> np.ndarray:
     """The pose near the junction hub that sees the most option points (then the widest spread).
 
     Searched on low-resolution renders: positions on rings around the hub, headings toward
-    the option points' centroid and around it, the camera pitched slightly down.
+    the option points' centroid and around it, the camera pitched slightly down. With
+    ``places`` (:func:`extra_places`), the pose whose query has the most options
+    (:func:`query_options`, at most ``max_options``) wins, then the most branches among them,
+    then the branches' widest spread.
     """
     small = k.scaled(max(16, k.width // 4), max(16, k.height // 4))
     hub = np.zeros(2)
     target = np.mean([p[:2] for p in points.values()], axis=0)
     free = world.walkable.buffer(-0.5)
-    best_key: tuple[int, float] | None = None
+    best_key: tuple[float, ...] | None = None
     best_pose = None
     for r in (0.0, 2.0, 4.0, 6.0, 8.0, 10.0):
         for a in np.linspace(0, 2 * np.pi, 8, endpoint=False) if r else [0.0]:
@@ -97,7 +228,11 @@ def query_view(world: World, renderer: Renderer, k: Intrinsics, points: dict[int
                 pose = look_along(np.array([xy[0], xy[1], height_m]), toward + dyaw, np.radians(-14), 0.0)
                 res = renderer.render(small, pose)
                 vis = visible_options(res.depth, pose, small, points)
-                key = (len(vis), float(np.ptp([u for u, _ in vis.values()])) if vis else 0.0)
+                spread = float(np.ptp([u for u, _ in vis.values()])) if vis else 0.0
+                key: tuple[float, ...] = (len(vis), spread)
+                if places:
+                    options = query_options(world, res.depth, pose, small, points, places, max_options)
+                    key = (min(len(options), max_options), min(len(vis), max_options), spread)
                 if best_key is None or key > best_key:
                     best_key, best_pose = key, pose
     assert best_pose is not None, "the hub itself is always a candidate position"
@@ -129,15 +264,20 @@ def make_query(
 ) -> tuple[list[QueryTruth], dict[str, int], int | None]:
     """The query's options and truths; destinations only from ``readable`` signs (None: all).
 
+    ``best`` is (frame, unused, option id -> image point) of the query frame, its extra places
+    (negative ids, :func:`query_options`) included; the options are :func:`branch_choice`'s
+    branches and then the extra places, up to ``max_options``; a frame that shows fewer than
+    two branches gets no query. Returns the truths, letter ->
+    option id (left to right in the image), and the frame.
+
     The paper's queries target a location on one of the *visible* signs: a sign the recording
     passes only from behind or far away cannot be read, by any method, from its frames.
     """
-    if best is None or len(best[2]) < 2:
+    if best is None or sum(b >= 0 for b in best[2]) < 2:
         return [], {}, None
     frame, _, visible = best
-    # Keep the branches that signs send people to first, then the others, up to max_options.
-    named = {r.branch_id for s in world.signs for r in s.rows if r.branch_id is not None}
-    chosen = sorted(visible, key=lambda b: (b not in named, b))[:max_options]
+    chosen = branch_choice(world, visible, max_options)
+    chosen += sorted((e for e in visible if e < 0), reverse=True)[: max_options - len(chosen)]
     chosen.sort(key=lambda b: visible[b][0])  # letters left to right in the image
     option_branches = {string.ascii_uppercase[i]: b for i, b in enumerate(chosen)}
     letter_of = {b: l for l, b in option_branches.items()}

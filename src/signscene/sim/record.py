@@ -5,9 +5,12 @@ every frame, degrades depth like an iPhone LiDAR (or keeps it dense), adds odome
 an IMU, and writes it all with :class:`~signscene.io.ScenarioWriter`. It then picks the frame
 that sees the most branches and places up to four lettered options there, one per branch
 (a floor point a few metres into a path, or the foot of a structure), each visible and with
-valid depth; every destination on the signs the recording reads (their face seen within 60
-degrees of head-on and large enough in at least two frames) whose branch has an option
-becomes a query, whose correct letter is its branch's option. ``annotations/`` gets the instance masks, the
+valid depth (at ``realistic`` and ``hard`` a frame that sees fewer branches is filled up to
+four options with extra places that are no branch, :func:`~signscene.sim.queries.query_options`,
+and the query view is searched for four); every destination on the signs the recording reads
+(their face seen within 60 degrees of head-on and large enough in at least two frames) whose
+branch has an option becomes a query, whose correct letter is its branch's option (never an
+extra place). ``annotations/`` gets the instance masks, the
 world and the queries' truth.
 
 At a ``difficulty`` other than ``easy`` (:mod:`signscene.sim.difficulty`) the recording also has
@@ -44,11 +47,12 @@ from signscene.sim.sensor_noise import DriftModel, LidarModel, apply_drift, lida
 from signscene.sim.queries import (
     QUERY_VIEW_HEIGHT_M,
     READABLE_MIN_FRAMES,
+    extra_places,
     make_query,
     option_points,
+    query_options,
     query_view,
     readable_signs,
-    visible_options,
 )
 from signscene.sim.trajectory import Trajectory, handheld_trajectory, look_along
 from signscene.sim.world import SignBoard, World
@@ -108,7 +112,11 @@ class RecordConfig:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class RecordedScenario:
-    """What was written: where, how many frames, and the queries' truth."""
+    """What was written: where, how many frames, and the queries' truth.
+
+    ``option_branches`` maps each letter to its option id: a branch id, or a negative id for an
+    extra place (:func:`~signscene.sim.queries.extra_places`).
+    """
 
     path: Path
     frames: int
@@ -245,6 +253,7 @@ def record_scenario(world: World, out_dir: str | Path, *, seed: int, config: Rec
     renderer = Renderer(world)
     lidar = LidarModel()
     points = option_points(world, depth_m=cfg.option_depth_m)
+    places = extra_places(world, points) if level.four_options else None
     if cfg.fps is not None:
         end = path.duration_s if cfg.seconds is None else min(cfg.seconds, path.duration_s)
         times = np.arange(max(2, int(np.floor(end * cfg.fps + 1e-9)) + 1)) / cfg.fps
@@ -254,7 +263,8 @@ def record_scenario(world: World, out_dir: str | Path, *, seed: int, config: Rec
         walk = max(1, min(cfg.query_walk_frames, cfg.frames - 2))
         times = path.frame_times(cfg.frames - walk)
         true_poses = path.poses_at(times)
-        query_pose = query_view(world, renderer, k, points, QUERY_VIEW_HEIGHT_M)
+        query_pose = query_view(world, renderer, k, points, QUERY_VIEW_HEIGHT_M, places=places,
+                                max_options=cfg.max_options)
         walk_poses = _walk_to(true_poses[-1], query_pose, walk)
         dist = float(np.linalg.norm(query_pose[:3, 3] - true_poses[-1, :3, 3]))
         step = max(dist / cfg.walk_speed_m_s, 2.0) / walk
@@ -293,7 +303,7 @@ def record_scenario(world: World, out_dir: str | Path, *, seed: int, config: Rec
             for sign in readable_signs(world, ids, pose, cfg.width * cfg.height):
                 readable[sign] = readable.get(sign, 0) + 1
             if i == len(times) - 1:
-                best = (i, 0, visible_options(res.depth, pose, k, points))
+                best = (i, 0, query_options(world, res.depth, pose, k, points, places, cfg.max_options))
         imu_t = np.arange(0.0, float(times[-1]) + 1e-9, 1.0 / IMU_RATE_HZ)
         in_path = imu_t <= path.duration_s
         imu_poses = path.poses_at(imu_t)

@@ -40,6 +40,7 @@ __all__ = [
     "angle_diff",
     "branch_bearings",
     "instruction_for_branch",
+    "names_one_branch",
     "schematic_arrow",
     "well_separated",
 ]
@@ -170,17 +171,29 @@ def schematic_arrow(instr: Instruction, branch: Branch, branches: Sequence[Branc
     towards = 1 if (bearing - arrow + math.pi) % (2 * math.pi) - math.pi > 0 else -1
     candidate = _ARROWS[(k + towards) % len(_ARROWS)]
     at = meaning(candidate).bearing_rad or 0.0
-    error = angle_diff(bearing, at)
-    if error > rules.arrow_tolerance_rad:
+    if angle_diff(bearing, at) > rules.arrow_tolerance_rad:
         return instr
+    return candidate if names_one_branch(candidate, branch, branches, world_from_sign,
+                                         rules.unambiguous_margin_rad) else instr
+
+
+def names_one_branch(instr: Instruction, branch: Branch, branches: Sequence[Branch],
+                     world_from_sign: np.ndarray, margin_rad: float) -> bool:
+    """Whether the single arrow ``instr`` for straight path ``branch`` is at least ``margin_rad``
+    nearer its exit's bearing than every other path branch's exit (or corner); other symbols and
+    branches always are."""
+    if branch.kind is not BranchKind.PATH or branch.turn_point is not None or instr not in _ARROWS:
+        return True
+    at = meaning(instr).bearing_rad or 0.0
+    error = angle_diff(branch_bearings(branch, world_from_sign).exit_rad, at)
     for other in branches:
         if other.id == branch.id or other.kind is not BranchKind.PATH:
             continue
         ob = branch_bearings(other, world_from_sign)
         nearest = min(angle_diff(x, at) for x in (ob.exit_rad, ob.first_leg_rad) if x is not None)
-        if nearest < error + rules.unambiguous_margin_rad:
-            return instr
-    return candidate
+        if nearest < error + margin_rad:
+            return False
+    return True
 
 
 def well_separated(branches: Sequence[Branch], world_from_sign: np.ndarray,

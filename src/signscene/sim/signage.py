@@ -18,7 +18,14 @@ from signscene.geometry import world_from_sign_frame, yaw_rotation
 from signscene.instructions import Instruction, InstructionKind, meaning
 from signscene.sim.envs import EnvSpec, Mount, Topology
 from signscene.sim.layout import Arm, Layout
-from signscene.sim.sign_rules import ROW_ORDER, ArrowRules, instruction_for_branch, schematic_arrow, well_separated
+from signscene.sim.sign_rules import (
+    ROW_ORDER,
+    ArrowRules,
+    instruction_for_branch,
+    names_one_branch,
+    schematic_arrow,
+    well_separated,
+)
 from signscene.sim.signs import board_size
 from signscene.sim.world import Branch, BranchKind, SignBoard, SignRow, Structure
 
@@ -171,6 +178,8 @@ def _rows(branches: Sequence[Branch], structures: Sequence[Structure], frame: np
             continue
         if rules.schematic_probability > 0 and rng.random() < rules.schematic_probability:
             instr = schematic_arrow(instr, br, branches, frame, rules)
+        if rules.unambiguous_margin_rad > 0 and not names_one_branch(instr, br, branches, frame, 0.0):
+            return None  # with branches this close, the nearest arrow may sit nearer another branch
         if instr is Instruction.BACKWARDS and rng.random() < 0.2:
             instr = Instruction.U_TURN
         if meaning(instr).kind is not InstructionKind.STRUCTURE:

@@ -18,6 +18,9 @@ the instance masks, and ``effects.json`` where the recording has one), its ``odo
 * ``distractor_boards_per_scenario`` / ``people_per_scenario``: distractor boards (ads, screens)
   and people seen in at least one frame's mask, per scenario.
 * ``motion_blur_fraction``: frames blurred by at least :data:`BLUR_MIN_PX` pixels.
+* ``options_per_query``: the lettered options of each query's ``VQA/query.json``; ``min`` and
+  ``mean`` over queries; ``queries_with_4_options``: the share of queries with four (the
+  paper's number; ``realistic`` and ``hard`` aim at every query).
 """
 
 from __future__ import annotations
@@ -165,6 +168,7 @@ def scenario_statistics(scenario_dir: str | Path) -> dict[str, Any]:
     distractor_ids = {p.id for p in world.props if p.kind in DISTRACTOR_KINDS}
     entered, branches = _entered(world, poses[:, :3, 3])
     views, occluded = _views(world, ann, poses, k, frame_ids)
+    options = 0 if sc.query is None else len(sc.query.options)
     return {
         "separations_deg": [s for sign in world.signs if (s := _separation(world, sign)) is not None],
         "arrow_errors_deg": [e for sign in world.signs for e in _arrow_errors(world, sign)],
@@ -175,6 +179,7 @@ def scenario_statistics(scenario_dir: str | Path) -> dict[str, Any]:
         "people": sum(v.get("kind") == InstanceKind.PERSON.value for v in seen),
         "frames": len(frame_ids), "blurred_frames": blurred,
         "queries": len(ann.queries),
+        "options_per_query": [options] * len(ann.queries),
     }
 
 
@@ -200,6 +205,7 @@ def difficulty_statistics(root: str | Path) -> dict[str, Any]:
     if meta_path.exists():
         preset = json.loads(meta_path.read_text(encoding="utf-8")).get("config", {}).get("difficulty", "easy")
     n = len(per)
+    options = [o for p in per for o in p["options_per_query"]]
 
     def total(key: str) -> int:
         return sum(int(p[key]) for p in per)
@@ -220,4 +226,7 @@ def difficulty_statistics(root: str | Path) -> dict[str, Any]:
         "distractor_boards_per_scenario": round(total("distractor_boards") / n, 3),
         "people_per_scenario": round(total("people") / n, 3),
         "motion_blur_fraction": share("blurred_frames", "frames"),
+        "options_per_query": {"min": min(options), "mean": round(float(np.mean(options)), 3)} if options
+        else {"min": None, "mean": None},
+        "queries_with_4_options": round(sum(o >= 4 for o in options) / len(options), 4) if options else None,
     }
