@@ -190,3 +190,28 @@ def test_lift_options_are_checked() -> None:
         LiftDoorFinder(door_width_m=(1.4, 0.8))
     with pytest.raises(ConfigError, match="min_seam_cover"):
         LiftDoorFinder(min_seam_cover=1.5)
+
+
+# --- stairs told by the image where the depth cannot --------------------------------------------
+
+
+def _far_flight(*, shaded: bool) -> list[Box]:
+    """Twelve steps (0.3 m going, 0.17 m riser, 1.6 m wide) from x = 7.5 m: beyond the range
+    (8 m) at which the depth's steps are judged. ``shaded``: risers darker than treads."""
+    boxes = [FLOOR]
+    for i in range(12):
+        x0 = 7.5 + 0.3 * i
+
+        def paint(p: np.ndarray, x0: float = x0) -> np.ndarray:
+            return np.where(np.abs(p[:, 0] - x0) < 1e-4, 90.0, 160.0) if shaded else np.full(len(p), 140.0)
+
+        boxes.append(Box((x0, -0.8, 0.0), (11.1, 0.8, 0.17 * (i + 1)), paint))
+    return boxes
+
+
+def test_far_flight_is_stairs_by_its_image() -> None:
+    frame = _frame(_far_flight(shaded=True), _pose(5.0))
+    assert _labels(frame) == ["stairs"]
+    # The same flight in one flat grey: the image says nothing, the depth cannot tell stairs
+    # from an escalator that far, and no class is guessed.
+    assert _labels(_frame(_far_flight(shaded=False), _pose(5.0))) == []

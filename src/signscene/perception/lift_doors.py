@@ -137,8 +137,11 @@ class LiftDoorFinder:
         dv = np.zeros_like(p)
         du[:, 1:-1] = p[:, 2:] - p[:, :-2]
         dv[1:-1] = p[2:] - p[:-2]
-        n = np.cross(du, dv)
-        length = np.linalg.norm(n, axis=-1)
+        n = np.empty_like(p)
+        n[..., 0] = du[..., 1] * dv[..., 2] - du[..., 2] * dv[..., 1]
+        n[..., 1] = du[..., 2] * dv[..., 0] - du[..., 0] * dv[..., 2]
+        n[..., 2] = du[..., 0] * dv[..., 1] - du[..., 1] * dv[..., 0]
+        length = np.sqrt(n[..., 0] ** 2 + n[..., 1] ** 2 + n[..., 2] ** 2)
         height = p[..., 2] - floor_m
         with np.errstate(invalid="ignore", divide="ignore"):
             nz = np.abs(n[..., 2]) / length
@@ -158,8 +161,8 @@ class LiftDoorFinder:
         ai = np.floor((angle + np.pi) / (2 * np.pi) * a_bins).astype(np.int64) % a_bins
         r0 = float(offset.min())
         ri = np.floor((offset - r0) / r_bin).astype(np.int64)
-        votes = np.zeros((a_bins, int(ri.max()) + 1), np.float32)
-        np.add.at(votes, (ai, ri), 1.0)
+        r_bins = int(ri.max()) + 1
+        votes = np.bincount(ai * r_bins + ri, minlength=a_bins * r_bins).reshape(a_bins, r_bins).astype(np.float32)
         # Peaks: local maxima (angle wraps around) with enough support.
         padded = np.concatenate([votes[-1:], votes, votes[:1]], axis=0)
         local_max = cv2.dilate(padded, np.ones((3, 3), np.uint8))[1:-1]

@@ -17,7 +17,6 @@ upward-facing surfaces (cells of ``cell_m``):
   it and which climbs leads up, one whose head is on it and which falls into a floor
   opening leads down; when no floor is seen (standing at the foot of a flight, the treads
   can fill the view), it leads up when it rises away from the viewer.
-
 * **travelators** are long, low, flat decks between balustrades
   (:class:`~signscene.perception.walkways.WalkwayFinder`);
 * **lifts** are door-sized, centre-opening leaves in a wall, found on the wall's rectified
@@ -35,6 +34,7 @@ degrees) and documented on the constructor.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 
@@ -51,6 +51,7 @@ from signscene.perception.depth_geometry import (
     step_amplitude,
 )
 from signscene.perception.lift_doors import LiftDoorFinder
+from signscene.perception.step_edges import image_step_ratio
 from signscene.perception.walkways import WalkwayFinder
 from signscene.types import Detection, Frame
 
@@ -74,7 +75,8 @@ class Incline:
         rise_m: height difference it spans.
         run_m: horizontal length along its uphill direction.
         step_amplitude_m: fundamental amplitude of its surface's height about the pitch line at
-            a stair's going (see :func:`~signscene.perception.depth_geometry.step_amplitude`).
+            a stair's going (see :func:`~signscene.perception.depth_geometry.step_amplitude`);
+            nan when too far to measure (the image decided).
         uphill_xy: (2,) unit uphill direction, world frame.
         cells: (N, 2) int grid cells (column, row) of the height map.
         plane: (c0, bx, by) of its surface ``height = c0 + bx * X + by * Y`` over the height
@@ -117,6 +119,13 @@ class GeometricStructureDetector:
             real escalator's steps do not read as stairs.
         steps_range_m: Steps are judged on points this close only (depth noise grows with
             range and smooths the treads away).
+        stairs_min_image_ratio: An incline whose grey level, sampled up its fitted plane in the
+            RGB, repeats at a stair's going at least this many times more strongly than at
+            other periods is stairs, whatever the depth says
+            (:func:`~signscene.perception.step_edges.image_step_ratio`; on simulated dev
+            scenes, flights seen from 5 m read 8-20, escalator bands 1.4-2.8) ...
+        escalator_max_image_ratio: ... and one whose depth looks stepped but whose image
+            repeats less than this is left to nearer frames.
         min_score: Detections scoring below this are dropped.
     """
 
@@ -138,6 +147,8 @@ class GeometricStructureDetector:
         escalator_max_amplitude_m: float = 0.016,
         goings_m: tuple[float, float] = (0.22, 0.36),
         steps_range_m: float = 8.0,
+        stairs_min_image_ratio: float = 4.0,
+        escalator_max_image_ratio: float = 2.5,
         min_score: float = 0.3,
     ) -> None:
         for option, value in (("cell_m", cell_m), ("radius_m", radius_m), ("max_depth_m", max_depth_m),
@@ -169,6 +180,8 @@ class GeometricStructureDetector:
         self.goings_m = (float(goings_m[0]), float(goings_m[1]))
         self._goings = np.arange(goings_m[0], goings_m[1] + 1e-9, 0.01)
         self.steps_range_m = float(steps_range_m)
+        self.stairs_min_image_ratio = float(stairs_min_image_ratio)
+        self.escalator_max_image_ratio = float(escalator_max_image_ratio)
         self.min_score = float(min_score)
         self.walkways = WalkwayFinder()
         self.lift_doors = LiftDoorFinder()
@@ -182,7 +195,12 @@ class GeometricStructureDetector:
             DataError: the frame has no depth.
         """
         depth = require_depth(frame, self.name)
-        cloud = depth_cloud(frame, depth, work_width=self.work_width, max_depth_m=self.max_depth_m)
+        # One cloud out to the lift doors' range; slopes and steps use the part within max_depth_m.
+        wide = depth_cloud(frame, depth, work_width=self.work_width,
+                           max_depth_m=max(self.max_depth_m, self.lift_doors.max_range_m + 0.5))
+        optical_axis = np.asarray(frame.world_from_camera, dtype=np.float64)[:3, 2].astype(np.float32)
+        depth_m = (wide.points - wide.camera.astype(np.float32)) @ optical_axis
+        cloud = dataclasses.replace(wide, valid=wide.valid & (depth_m <= self.max_depth_m))
         tilt = np.degrees(np.arccos(np.clip(cloud.up, -1.0, 1.0)))
         floor = estimate_floor(cloud.points[cloud.valid], tilt[cloud.valid], cloud.camera)
         floor_seen = floor is not None
@@ -196,7 +214,7 @@ class GeometricStructureDetector:
         grid = HeightMap.build(cloud, tilt, floor.height_m, cell_m=self.cell_m, radius_m=self.radius_m)
         out: list[Detection] = []
         width, height = frame.intrinsics.width, frame.intrinsics.height
-        for incline in self.inclines(cloud, tilt, grid, floor_seen=floor_seen):
+        for incline in self.inclines(cloud, tilt, grid, floor_seen=floor_seen, frame=frame):
             mask = grid.incline_mask(cloud, incline.cells, incline.plane)
             det = self._detection(incline.label, mask, self._incline_score(incline), width, height, incline.level_change)
             if det is not None:
@@ -208,8 +226,6 @@ class GeometricStructureDetector:
             if det is not None:
                 out.append(det)
         # Lift doors are told by their edges, which stay sharp farther than slopes and steps do.
-        far = self.lift_doors.max_range_m + 0.5
-        wide = cloud if far <= self.max_depth_m else depth_cloud(frame, depth, work_width=self.work_width, max_depth_m=far)
         for door in self.lift_doors.find(frame, wide, floor.height_m):
             det = self._detection("lift", self.lift_doors.mask(frame, door), door.score, width, height)
             if det is not None:
@@ -233,7 +249,8 @@ class GeometricStructureDetector:
 
     # --- escalators and stairs ------------------------------------------------------------
 
-    def inclines(self, cloud: DepthCloud, tilt: np.ndarray, grid: HeightMap, *, floor_seen: bool = True) -> list[Incline]:
+    def inclines(self, cloud: DepthCloud, tilt: np.ndarray, grid: HeightMap, *, floor_seen: bool = True,
+                 frame: Frame | None = None) -> list[Incline]:
         """The inclined traversable surfaces of one frame's height map.
 
         ``floor_seen``: the height map's floor is the camera's own (else only the lowest level
@@ -266,16 +283,23 @@ class GeometricStructureDetector:
             if not self.min_incline_deg <= slope_deg <= self.max_incline_deg:
                 continue
             amplitude = self._step_amplitude(cloud, grid, rows, cols, (float(c0), float(bx), float(by)), uphill)
-            if amplitude is None:
-                # Too far to see steps: escalator or stairs cannot be told, and a guess would
-                # start a track of the wrong class; nearer frames decide.
+            label = None
+            if amplitude is not None and amplitude >= self.stairs_min_amplitude_m:
+                label = "stairs"
+            elif amplitude is not None and amplitude <= self.escalator_max_amplitude_m:
+                label = "escalator"
+            ratio = None if frame is None else self._image_steps(frame, grid, x, y, uphill, run, (float(c0), float(bx), float(by)))
+            if ratio is not None and ratio >= self.stairs_min_image_ratio:
+                label = "stairs"  # the RGB repeats with a stair's going where the depth is too smooth to tell
+            elif label == "stairs" and ratio is not None and ratio < self.escalator_max_image_ratio:
+                label = None  # stepped depth, but nothing repeats in the image: nearer frames decide
+            if label is None:
+                # Neither clearly stepped nor clearly smooth (or too far to see steps): a guess
+                # would start a track of the wrong class; nearer frames decide.
                 continue
-            if self.escalator_max_amplitude_m < amplitude < self.stairs_min_amplitude_m:
-                continue  # neither clearly stepped nor clearly smooth: nearer frames decide
-            label = "stairs" if amplitude >= self.stairs_min_amplitude_m else "escalator"
             level = self._level_change(h if floor_seen else None, grid, uphill, rows, cols)
             out.append(Incline(label=label, level_change=level, slope_deg=slope_deg, rise_m=rise, run_m=run,
-                               step_amplitude_m=amplitude, uphill_xy=uphill, cells=np.stack([cols, rows], axis=1),
+                               step_amplitude_m=float("nan") if amplitude is None else amplitude, uphill_xy=uphill, cells=np.stack([cols, rows], axis=1),
                                plane=(float(c0), float(bx), float(by))))
         return out
 
@@ -302,6 +326,22 @@ class GeometricStructureDetector:
         amplitude, _ = step_amplitude(local[near].astype(np.float64), height[near].astype(np.float64), uphill,
                                       goings_m=self._goings)
         return amplitude
+
+    def _image_steps(self, frame: Frame, grid: HeightMap, x: np.ndarray, y: np.ndarray, uphill: np.ndarray, run: float,
+                     plane: tuple[float, float, float]) -> float | None:
+        # The inner 80 % of the flight along its pitch, the middle 60 % across it.
+        across = np.array([-uphill[1], uphill[0]])
+        s, t = x * uphill[0] + y * uphill[1], x * across[0] + y * across[1]
+        s_lo, s_hi = np.percentile(s, [2, 98])
+        t_lo, t_hi = np.percentile(t, [5, 95])
+        origin, floor = grid.origin, grid.floor_m
+        c0, bx, by = plane
+        centre = origin + uphill * (s_lo + s_hi) / 2 + across * (t_lo + t_hi) / 2
+        return image_step_ratio(
+            frame, centre_xy=centre, uphill_xy=uphill, run_m=0.8 * run, half_width_m=0.3 * float(t_hi - t_lo),
+            height_at=lambda xy: floor + c0 + bx * (xy[:, 0] - origin[0]) + by * (xy[:, 1] - origin[1]),
+            goings_m=self._goings,
+        )
 
     @staticmethod
     def _level_change(heights_m: np.ndarray | None, grid: HeightMap, uphill: np.ndarray, rows: np.ndarray,
