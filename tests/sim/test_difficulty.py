@@ -33,8 +33,23 @@ from signscene.sim.trajectory import _poses, handheld_trajectory, look_along
 from signscene.sim.world import BranchKind, World
 from simworlds import SMALL, renderer, world
 
-EASY_DIGEST = "7aac93e7edf960f48b13b64a20f0a45ace6abd2ec84ffb7aab9c8f6b9fab2c66"
-"""Of three easy worlds, as the simulator made them before presets existed."""
+EASY_DIGEST = "ab9319aa7cf72581f83b7fa4bb8640c5fd8e7eaf283211ac5ba195c59b9db5a7"
+"""Of three easy worlds, as the simulator made them before presets existed, floats rounded to 1e-6.
+
+Rounded because numpy's SIMD kernels (sin, cos, exp) differ in the last bits between CPUs
+(AVX2 and AVX-512 machines gave two unrounded digests of the same code); the same machine
+still gives the same bytes.
+"""
+
+
+def _rounded(value: object) -> object:
+    if isinstance(value, float):
+        return round(value, 6) + 0.0  # + 0.0: -0.0 and 0.0 alike
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_rounded(v) for v in value]
+    return value
 
 
 @functools.cache
@@ -56,7 +71,7 @@ def test_unknown_difficulty_is_refused() -> None:
 def test_easy_worlds_are_the_old_worlds_byte_for_byte() -> None:
     h = hashlib.sha256()
     for env, seed in (("mrt", 0), ("outdoors", 1), ("mall_a", 2)):
-        h.update(json.dumps(generate_world(env, seed, difficulty="easy").to_json_dict()).encode())
+        h.update(json.dumps(_rounded(generate_world(env, seed, difficulty="easy").to_json_dict())).encode())
     assert h.hexdigest() == EASY_DIGEST
 
 
