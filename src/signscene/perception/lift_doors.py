@@ -234,7 +234,8 @@ class LiftDoorFinder:
         row = lambda metres: int(round(metres / c))  # noqa: E731
         side_rows = slice(row(0.15), row(self.head_m[0] - 0.05))
         seen = valid[side_rows].mean(axis=0)
-        side = np.where(seen > 0.5, vertical[side_rows].sum(axis=0) / np.maximum(valid[side_rows].sum(axis=0), 1), 0.0)
+        # (An edge dilated from a seen neighbour may lie on an unseen pixel: at most 1.)
+        side = np.where(seen > 0.5, np.minimum(vertical[side_rows].sum(axis=0) / np.maximum(valid[side_rows].sum(axis=0), 1), 1.0), 0.0)
         edges = [j for j in range(1, len(side) - 1)
                  if side[j] >= self.min_side_cover and side[j] >= side[j - 1] and side[j] >= side[j + 1]]
         found: list[tuple[float, int, int, int]] = []  # (score, left col, right col, head row)
