@@ -231,7 +231,10 @@ class LiftDoorFinder:
         # A slightly misfitted plane shifts an edge by a pixel.
         vertical = cv2.dilate(vertical.astype(np.uint8), np.ones((1, 3), np.uint8)).astype(bool)
         horizontal = cv2.dilate(horizontal.astype(np.uint8), np.ones((3, 1), np.uint8)).astype(bool)
-        row = lambda metres: int(round(metres / c))  # noqa: E731
+
+        def row(metres: float) -> int:
+            return int(round(metres / c))
+
         side_rows = slice(row(0.15), row(self.head_m[0] - 0.05))
         seen = valid[side_rows].mean(axis=0)
         # (An edge dilated from a seen neighbour may lie on an unseen pixel: at most 1.)

@@ -14,6 +14,8 @@ Nothing here reads annotations or simulator state.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import cv2
 import numpy as np
 
@@ -25,7 +27,7 @@ __all__ = ["image_step_ratio"]
 
 def image_step_ratio(
     frame: Frame, *, centre_xy: np.ndarray, uphill_xy: np.ndarray, run_m: float, half_width_m: float,
-    height_at, goings_m: np.ndarray, step_m: float = 0.01, lines: int = 5,
+    height_at: Callable[[np.ndarray], np.ndarray], goings_m: np.ndarray, step_m: float = 0.01, lines: int = 5,
 ) -> float | None:
     """How strongly the grey level up an incline repeats with a stair's going, against other periods.
 
