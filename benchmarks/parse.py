@@ -35,6 +35,12 @@ are frontal-crop accuracies.
 
 Usage:
     python benchmarks/parse.py [--signs 30] [--seed 0] [--quick] [--jobs 1]
+    python benchmarks/parse.py --seed 9 --signs 80 --sets dev,photo --photo-families dev
+
+The second form measures development data only: dev-family crops and photos of
+dev-family boards (the ``held_out_photo_*`` keys then describe dev photos; the JSON's
+``photo_families`` says which). Decide on that, with a seed other than 0, and report the
+first form once.
 
 The default (30 signs per set, 15 boards in 3D) used 4 minutes of CPU (9.6 minutes wall on
 a shared, loaded 2-core machine).
@@ -85,6 +91,14 @@ DEV_STYLES = frozenset({"chevron_line", "disc", "outline"})
 DEV_FAMILIES = tuple(f for f in FAMILIES if f.symbol_style in DEV_STYLES)
 TEST_FAMILIES = tuple(f for f in FAMILIES if f.symbol_style not in DEV_STYLES)
 _SETS = ("seen", "test", "dev", "photo", "views")
+_SET_KEYS = {
+    "seen": ("seen_family_",),
+    "test": ("held_out_family_", "per_layout"),
+    "dev": ("held_out_dev_family_",),
+    "photo": ("held_out_photo_", "seconds_per_sign", "cpu_seconds_per_sign"),
+    "views": ("view", "camera", "head_on_", "oblique45_", "single_view_", "merged_", "parse_success_"),
+}
+"""The output keys of each set (prefixes), left out when the set is not run."""
 _PX_PER_M = 400.0
 """Board texture pixels per metre in 3D (row height 48 px = 0.12 m)."""
 _CAMERA = dict(width=960, height=720, hfov_deg=63.0, distance_m=(2.0, 4.0), pose_noise_m=0.01, pose_noise_deg=1.0)
@@ -103,6 +117,7 @@ class _Item:
     seed: int
     index: int
     views: int
+    photo_families: str = "test"
 
 
 _PARSER: OfflineSignParser | None = None
@@ -189,7 +204,7 @@ def run_item(item: _Item) -> dict[str, Any]:
     if item.kind == "views":
         return _views(rng, _board(rng, TEST_FAMILIES), item.views)
     if item.kind == "photo":
-        board = _board(rng, TEST_FAMILIES)
+        board = _board(rng, DEV_FAMILIES if item.photo_families == "dev" else TEST_FAMILIES)
         photo = random_photo(rng, board)
         start, cpu = time.perf_counter(), time.process_time()
         out = read_photo(photo.image, parser)
@@ -228,11 +243,20 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--quick", action="store_true", help="6 signs per set, 3 in 3D")
     ap.add_argument("--jobs", type=int, default=1, help="processes (results do not depend on it)")
+    ap.add_argument("--sets", default=",".join(_SETS), help=f"comma-separated sets to run, of {','.join(_SETS)} (default: all)")
+    ap.add_argument("--photo-families", choices=("test", "dev"), default="test",
+                    help="families of the photographed boards (dev: for development, with a seed other than 0)")
     args = ap.parse_args()
+    sets = [s.strip() for s in args.sets.split(",") if s.strip()]
+    unknown = sorted(set(sets) - set(_SETS))
+    if unknown:
+        ap.error(f"unknown set(s) {', '.join(unknown)}; choose from {', '.join(_SETS)}")
     signs = 6 if args.quick else args.signs
     view_signs = 3 if args.quick else (args.view_signs if args.view_signs is not None else max(1, signs // 2))
-    items = [_Item(kind, args.seed, i, args.views) for kind in ("seen", "test", "dev", "photo") for i in range(signs)]
-    items += [_Item("views", args.seed, i, args.views) for i in range(view_signs)]
+    items = [_Item(kind, args.seed, i, args.views, args.photo_families)
+             for kind in ("seen", "test", "dev", "photo") if kind in sets for i in range(signs)]
+    if "views" in sets:
+        items += [_Item("views", args.seed, i, args.views) for i in range(view_signs)]
     start = time.perf_counter()
     results = list(ordered_map(run_item, items, jobs=args.jobs))
     wall = time.perf_counter() - start
@@ -250,9 +274,12 @@ def main() -> None:
 
     photos = by_kind["photo"]
     times = [r["seconds"] for r in photos]
-    print(json.dumps({
+    crop_times = [r["seconds"] for k in ("seen", "test", "dev") for r in by_kind[k]]
+    out = {
         "signs_per_set": signs,
         "cues": {k: sum(r["score"][1] for r in by_kind[k]) for k in ("seen", "test", "dev", "photo")},
+        "sets": sets,
+        "photo_families": args.photo_families,
         "dev_families": [f.name for f in DEV_FAMILIES],
         "test_families": [f.name for f in TEST_FAMILIES],
         "seen_family_accuracy": rates["seen"][0],
@@ -284,10 +311,16 @@ def main() -> None:
         "seconds_per_sign": round(float(np.mean(times)), 4) if times else 0.0,
         "seconds_per_sign_p90": round(float(np.quantile(times, 0.9)), 4) if times else 0.0,
         "cpu_seconds_per_sign": round(float(np.mean([r["cpu_seconds"] for r in photos])), 4) if photos else 0.0,
-        "seconds_per_frontal_crop": round(float(np.mean([r["seconds"] for k in ("seen", "test", "dev") for r in by_kind[k]])), 4),
+        "seconds_per_frontal_crop": round(float(np.mean(crop_times)), 4) if crop_times else 0.0,
         "jobs": args.jobs,
         "wall_s": round(wall, 1),
-    }))
+    }
+    # A set that was not run reports nothing rather than a zero that reads like a result.
+    for kind, keys in _SET_KEYS.items():
+        if kind not in sets:
+            for key in [k for k in out if k.startswith(keys)]:
+                del out[key]
+    print(json.dumps(out))
 
 
 if __name__ == "__main__":

@@ -4,15 +4,17 @@ Training images come only from the training pool: procedurally varied artwork
 (:mod:`signscene.signs.symbol_art`) and the reference dictionary artwork
 (:mod:`signscene.assets.symbols`), never from the simulator's artwork, which the benchmark paints.
 Each sample is drawn, distorted and binarised as a rectified camera view would be
-(:func:`~signscene.signs.symbol_art.augment_mask`), then turned into the network's input
-(:func:`~signscene.signs.classify.shape_input`).
+(:func:`~signscene.signs.symbol_art.augment_mask`; ``--photo-share`` of them degraded as a
+whole handheld photo is: motion blur, defocus, uneven light, noise, JPEG, a second
+resampling, :func:`~signscene.signs.symbol_art.photo_degrade`), then turned into the
+network's input (:func:`~signscene.signs.classify.shape_input`).
 
 Needs torch (``pip install 'signscene[models]'`` or ``pip install torch``); about 10
 minutes on two CPU cores with the defaults. The result is deterministic for a seed and
 a torch version on one machine.
 
 Usage:
-    python tools/train_symbol_classifier.py [--samples 160000] [--epochs 12] [--seed 0]
+    python tools/train_symbol_classifier.py [--samples 160000] [--epochs 12] [--seed 0] [--photo-share 0.6]
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import numpy as np
 
 from signscene.instructions import Instruction
 from signscene.signs.classify import CLASS_NAMES, INPUT_PX, shape_input
-from signscene.signs.symbol_art import augment_mask, random_clutter_mask, random_symbol_mask
+from signscene.signs.symbol_art import PHOTO_SHARE, augment_mask, random_clutter_mask, random_symbol_mask
 from signscene.assets.symbols import draw_symbol
 
 _OUT = Path(__file__).resolve().parents[1] / "src" / "signscene" / "signs" / "models" / "symbols.npz"
@@ -39,7 +41,7 @@ _CLASS_WEIGHTS = np.asarray([1.6 if c in _HARD else 1.0 for c in CLASS_NAMES[:-1
 """Pictograms vary more than arrows: they are drawn more often."""
 
 
-def _sample(rng: np.random.Generator) -> tuple[np.ndarray, int] | None:
+def _sample(rng: np.random.Generator, photo_share: float) -> tuple[np.ndarray, int] | None:
     if rng.random() < _NONE_SHARE:
         label, mask = _NONE, random_clutter_mask(rng)
     else:
@@ -51,7 +53,7 @@ def _sample(rng: np.random.Generator) -> tuple[np.ndarray, int] | None:
             mask = alpha.astype(np.float32) / 255.0
         else:
             mask = random_symbol_mask(instr, rng)
-    seen = augment_mask(mask, rng)
+    seen = augment_mask(mask, rng, photo_share=photo_share)
     # A view that lost most of the drawing (a thin stroke thresholded away) teaches nothing.
     if seen.mean() < 0.35 * float((mask > 0.5).mean()):
         return None
@@ -59,21 +61,21 @@ def _sample(rng: np.random.Generator) -> tuple[np.ndarray, int] | None:
     return None if x is None else (x, label)
 
 
-def _chunk(args: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    seed, count = args
+def _chunk(args: tuple[int, int, float]) -> tuple[np.ndarray, np.ndarray]:
+    seed, count, photo_share = args
     rng = np.random.default_rng(seed)
     xs, ys = [], []
     while len(xs) < count:
-        s = _sample(rng)
+        s = _sample(rng, photo_share)
         if s is not None:
             xs.append(s[0])
             ys.append(s[1])
     return np.stack(xs).astype(np.float16), np.asarray(ys, np.int64)
 
 
-def make_data(samples: int, seed: int, jobs: int) -> tuple[np.ndarray, np.ndarray]:
+def make_data(samples: int, seed: int, jobs: int, photo_share: float = PHOTO_SHARE) -> tuple[np.ndarray, np.ndarray]:
     per = 2000
-    tasks = [(seed * 100_003 + k, min(per, samples - k * per)) for k in range((samples + per - 1) // per)]
+    tasks = [(seed * 100_003 + k, min(per, samples - k * per), photo_share) for k in range((samples + per - 1) // per)]
     with multiprocessing.get_context("spawn").Pool(jobs) as pool:
         parts = pool.map(_chunk, tasks)
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
@@ -108,8 +110,11 @@ def main() -> int:
     ap.add_argument("--epochs", type=int, default=12)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--photo-share", type=float, default=PHOTO_SHARE, help="share of samples degraded as a whole photo")
     ap.add_argument("--out", type=Path, default=_OUT)
     args = ap.parse_args()
+    if not 0.0 <= args.photo_share <= 1.0:
+        ap.error(f"--photo-share must be in [0, 1], got {args.photo_share}")
     try:
         import torch
     except ImportError:
@@ -117,8 +122,8 @@ def main() -> int:
     torch.manual_seed(args.seed)
     torch.set_num_threads(args.jobs)
     t0 = time.perf_counter()
-    x, y = make_data(args.samples, args.seed, args.jobs)
-    xv, yv = make_data(max(2000, args.samples // 20), args.seed + 1, args.jobs)
+    x, y = make_data(args.samples, args.seed, args.jobs, args.photo_share)
+    xv, yv = make_data(max(2000, args.samples // 20), args.seed + 1, args.jobs, args.photo_share)
     t_data = time.perf_counter() - t0
     net = _net(torch)
     opt = torch.optim.AdamW(net.parameters(), lr=2e-3, weight_decay=1e-4)
