@@ -123,9 +123,12 @@ class LiftDoorFinder:
 
     def find(self, frame: Frame, cloud: DepthCloud, floor_m: float) -> list[LiftDoor]:
         """The lift doors seen in ``frame``, whose depth ``cloud`` has its floor at world z ``floor_m``."""
+        walls = self._walls(cloud, floor_m)
+        if not walls:
+            return []
         gray = cv2.cvtColor(np.ascontiguousarray(frame.rgb), cv2.COLOR_RGB2GRAY).astype(np.float32)
         out = []
-        for wall in self._walls(cloud, floor_m):
+        for wall in walls:
             out.extend(self._doors(frame, gray, wall, floor_m))
         return out
 
