@@ -188,7 +188,7 @@ def test_structures_default_is_geometric_and_auto_is_gone(scenario_dir: Path, tm
     for command in ("build", "bench"):
         with pytest.raises(SystemExit):
             main([command, "--help"])
-        assert "default: geometric: escalators and stairs" in " ".join(capsys.readouterr().out.split())
+        assert "default: geometric: escalators and stairs, up or down, travelators and lifts" in " ".join(capsys.readouterr().out.split())
     assert main(["build", str(scenario_dir), "--out", str(tmp_path / "s.signscene"), "--structures", "auto"]) == 1
     assert "'auto' is gone" in capsys.readouterr().err
     assert main(["bench", str(tmp_path), "--out", str(tmp_path / "run"), "--structures", "auto"]) == 1

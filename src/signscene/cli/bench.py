@@ -216,7 +216,8 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     bench.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
     bench.add_argument(
         "--structures", default="geometric",
-        help="structure detector (default: geometric: escalators and stairs, up or down, from depth; 'none' for "
+        help="structure detector (default: geometric: escalators and stairs, up or down, travelators and lifts, "
+             "from depth and edges; 'none' for "
              "none; 'annotations' is simulator truth, the same as --oracle structures)",
     )
     bench.add_argument(

@@ -51,7 +51,8 @@ def add_build_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
     build.add_argument("--signs", default="ocr", help="sign detector (see `signscene backends`; default: ocr)")
     build.add_argument(
         "--structures", default="geometric",
-        help="structure detector (default: geometric: escalators and stairs, up or down, from depth; 'none' for "
+        help="structure detector (default: geometric: escalators and stairs, up or down, travelators and lifts, "
+             "from depth and edges; 'none' for "
              "none; 'annotations' is the simulator's truth, an ablation that the scene's provenance labels as oracle)",
     )
     build.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")

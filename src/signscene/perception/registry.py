@@ -107,7 +107,8 @@ _BUILTIN: tuple[BackendSpec, ...] = (
         role=Role.STRUCTURES,
         name="geometric",
         target=f"{_P}.structures_geometric:GeometricStructureDetector",
-        description="escalators and stairs (up or down) as inclines in a gravity-aligned height map of depth (offline)",
+        description=("escalators and stairs (up or down) as inclines in a gravity-aligned height map of depth, "
+                     "travelators as low decks between balustrades, lifts as centre-opening doors on a wall (offline)"),
     ),
     BackendSpec(
         role=Role.STRUCTURES,

@@ -29,8 +29,8 @@ class BuildConfig:
     Attributes:
         signs: sign detector name (``signscene backends`` lists them).
         structures: structure detector name (default ``"geometric"``, the offline detector
-            of escalators and stairs from depth), or None for none; ``"annotations"``
-            (simulator truth) is an ablation that must be named.
+            of escalators, stairs, travelators and lifts from depth and edges), or None for
+            none; ``"annotations"`` (simulator truth) is an ablation that must be named.
         paths: path segmenter name.
         depth: depth estimator name, or None to fuse the sensor depth at its own resolution
             (fastest; low-resolution depth is handled by the fusion).
