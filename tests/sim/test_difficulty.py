@@ -31,7 +31,7 @@ from signscene.sim.render import Renderer, look_at
 from signscene.sim.stats import BLUR_MIN_PX, MIN_VIEW_AREA, OCCLUDED_BELOW, _entered, difficulty_statistics
 from signscene.sim.trajectory import _poses, handheld_trajectory, look_along
 from signscene.sim.world import BranchKind, World
-from simworlds import SMALL, renderer, world
+from simworlds import SMALL, answers_moved, renderer, world
 
 EASY_DIGEST = "ab9319aa7cf72581f83b7fa4bb8640c5fd8e7eaf283211ac5ba195c59b9db5a7"
 """Of three easy worlds, as the simulator made them before presets existed, floats rounded to 1e-6.
@@ -333,23 +333,11 @@ def test_info_json_statistics_match_a_count_by_hand(tiny: Path, capsys: pytest.C
     assert got["occluded_sign_view_fraction"] == pytest.approx(occluded / views, abs=1.01 / views)
 
 
-def _answers_moved(w: World) -> World:
-    """The same junction with every path branch's destinations (and the rows naming them) moved
-    to the next path branch: what is the answer changes, nothing a camera sees does."""
-    paths = [b.id for b in w.branches if b.kind is BranchKind.PATH]
-    move = {b: paths[(k + 1) % len(paths)] for k, b in enumerate(paths)}
-    dest = {move[b]: w.branches[b].destinations for b in paths}
-    branches = tuple(dataclasses.replace(b, destinations=dest.get(b.id, b.destinations)) for b in w.branches)
-    signs = tuple(dataclasses.replace(s, rows=tuple(dataclasses.replace(r, branch_id=move.get(r.branch_id, r.branch_id))
-                                                    for r in s.rows)) for s in w.signs)
-    return dataclasses.replace(w, branches=branches, signs=signs)
-
-
 def test_branches_entered_never_depend_on_the_answer() -> None:
     counts = set()
     for env, seed in (("mall_b", 1), ("outdoors", 0), ("hospital_b", 2)):
         w = realistic(env, seed)
-        moved = _answers_moved(w)
+        moved = answers_moved(w)
         assert [r.branch_id for r in moved.signs[0].rows] != [r.branch_id for r in w.signs[0].rows]
         for s in (0, 1, 2):
             a = handheld_trajectory(w, rng=np.random.default_rng(s), branches_entered=(1, 2))

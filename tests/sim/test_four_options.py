@@ -7,7 +7,6 @@ and real floor points the benchmark lifts from the query frame's depth like the 
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import json
 import math
@@ -37,6 +36,7 @@ from signscene.sim.queries import (
 from signscene.sim.record import RecordConfig, RecordedScenario, record_scenario
 from signscene.sim.stats import _separation, difficulty_statistics
 from signscene.sim.world import BranchKind, World
+from simworlds import answers_moved
 
 CONFIG = RecordConfig(width=160, height=120, frames=8, query_walk_frames=3)
 CASES = (("hospital_a", 1), ("outdoors", 1), ("hospital_b", 1))
@@ -53,18 +53,6 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, int], 
     root = tmp_path_factory.mktemp("four")
     return {(env, seed): record_scenario(realistic(env, seed), root / f"{env}{seed}", seed=1, config=CONFIG,
                                          difficulty="realistic") for env, seed in CASES}
-
-
-def _answers_moved(w: World) -> World:
-    """The same junction with each path branch's destinations (and the rows naming them) moved to
-    the next path branch: the answers change, nothing a camera sees does."""
-    paths = [b.id for b in w.branches if b.kind is BranchKind.PATH]
-    move = {b: paths[(k + 1) % len(paths)] for k, b in enumerate(paths)}
-    dest = {move[b]: w.branches[b].destinations for b in paths}
-    branches = tuple(dataclasses.replace(b, destinations=dest.get(b.id, b.destinations)) for b in w.branches)
-    signs = tuple(dataclasses.replace(s, rows=tuple(dataclasses.replace(r, branch_id=move.get(r.branch_id, r.branch_id))
-                                                    for r in s.rows)) for s in w.signs)
-    return dataclasses.replace(w, branches=branches, signs=signs)
 
 
 def test_every_realistic_query_has_four_options_and_extras_are_never_the_answer(
@@ -119,7 +107,7 @@ def test_extra_options_never_depend_on_the_answer(tmp_path: Path,
                                                   recorded: dict[tuple[str, int], RecordedScenario]) -> None:
     env, seed = CASES[0]
     w = realistic(env, seed)
-    moved = _answers_moved(w)
+    moved = answers_moved(w)
     points = option_points(w, depth_m=0.0)
     assert {k: v.tolist() for k, v in extra_places(moved, points).items()} == \
         {k: v.tolist() for k, v in extra_places(w, points).items()}
