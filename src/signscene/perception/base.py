@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 
 from signscene.errors import DataError
+from signscene.geometry import invert
 from signscene.types import Detection, Frame
 
 __all__ = [
@@ -34,6 +35,7 @@ __all__ = [
     "box_from_mask",
     "require_depth",
     "resize_mask",
+    "seen_pixels",
 ]
 
 SIGN_LABEL = "sign"
@@ -170,3 +172,32 @@ def resize_mask(mask: np.ndarray, width: int, height: int) -> np.ndarray:
         return mask.astype(bool, copy=False)
     resized = cv2.resize(mask.astype(np.uint8), (width, height), interpolation=cv2.INTER_NEAREST_EXACT)
     return resized.astype(bool)
+
+
+def seen_pixels(frame: Frame, world: np.ndarray, *, slack_m: float, slack_per_m: float = 0.05
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where ``frame``'s camera sees world points (..., 3): RGB pixels and whether it sees them there.
+
+    A point is seen when it lies at least 0.1 m in front of the camera, inside the image, and,
+    when the frame has depth, the depth measured at its pixel is valid and within
+    ``slack_m + slack_per_m * z`` of its distance z along the optical axis (not hidden behind
+    something nearer, not a hole).
+
+    Returns:
+        (u, v, seen): float RGB pixel coordinates and bool, each of the points' leading shape.
+    """
+    camera_from_world = invert(np.asarray(frame.world_from_camera, dtype=np.float64))
+    cam = world @ camera_from_world[:3, :3].T + camera_from_world[:3, 3]
+    k = frame.intrinsics
+    front = cam[..., 2] > 0.1
+    z = np.where(front, cam[..., 2], 1.0)
+    u = k.fx * cam[..., 0] / z + k.cx
+    v = k.fy * cam[..., 1] / z + k.cy
+    seen = front & (u >= 0) & (u <= k.width - 1) & (v >= 0) & (v <= k.height - 1)
+    if frame.depth is not None:
+        kd = k.scaled(frame.depth.shape[1], frame.depth.shape[0])
+        ud = np.clip(np.round(kd.fx * cam[..., 0] / z + kd.cx), 0, kd.width - 1).astype(np.int64)
+        vd = np.clip(np.round(kd.fy * cam[..., 1] / z + kd.cy), 0, kd.height - 1).astype(np.int64)
+        measured = frame.depth[vd, ud]
+        seen &= (measured > 0) & (np.abs(measured - z) <= slack_m + slack_per_m * z)
+    return u, v, seen

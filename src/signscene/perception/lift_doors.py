@@ -29,6 +29,7 @@ import numpy as np
 
 from signscene.errors import ConfigError
 from signscene.geometry import invert
+from signscene.perception.base import seen_pixels
 from signscene.perception.depth_geometry import DepthCloud
 from signscene.types import Frame
 
@@ -206,20 +207,7 @@ class LiftDoorFinder:
         base = wall.offset * wall.normal
         ss, zz = np.meshgrid(s, z)
         world = np.stack([base[0] + ss * wall.along[0], base[1] + ss * wall.along[1], floor_m + zz], axis=-1)
-        camera_from_world = invert(np.asarray(frame.world_from_camera, dtype=np.float64))
-        cam = world @ camera_from_world[:3, :3].T + camera_from_world[:3, 3]
-        k = frame.intrinsics
-        front = cam[..., 2] > 0.1
-        zc = np.where(front, cam[..., 2], 1.0)
-        u = k.fx * cam[..., 0] / zc + k.cx
-        v = k.fy * cam[..., 1] / zc + k.cy
-        valid = front & (u >= 0) & (u <= k.width - 1) & (v >= 0) & (v <= k.height - 1)
-        if frame.depth is not None:
-            kd = k.scaled(frame.depth.shape[1], frame.depth.shape[0])
-            ud = np.clip(np.round(kd.fx * cam[..., 0] / zc + kd.cx), 0, kd.width - 1).astype(np.int64)
-            vd = np.clip(np.round(kd.fy * cam[..., 1] / zc + kd.cy), 0, kd.height - 1).astype(np.int64)
-            measured = frame.depth[vd, ud]
-            valid &= (measured > 0) & (np.abs(measured - zc) <= 0.1 + 0.05 * zc)
+        u, v, valid = seen_pixels(frame, world, slack_m=0.1)
         image = cv2.remap(gray, u.astype(np.float32), v.astype(np.float32), cv2.INTER_LINEAR,
                           borderMode=cv2.BORDER_REPLICATE)
         return image, valid, s

@@ -19,7 +19,7 @@ from collections.abc import Callable
 import cv2
 import numpy as np
 
-from signscene.geometry import invert
+from signscene.perception.base import seen_pixels
 from signscene.types import Frame
 
 __all__ = ["image_step_ratio"]
@@ -53,23 +53,11 @@ def image_step_ratio(
         return None
     across = np.array([-uphill_xy[1], uphill_xy[0]])
     gray = cv2.cvtColor(np.ascontiguousarray(frame.rgb), cv2.COLOR_RGB2GRAY).astype(np.float32)
-    camera_from_world = invert(np.asarray(frame.world_from_camera, dtype=np.float64))
-    k = frame.intrinsics
     signals = []
     for t in np.linspace(-half_width_m, half_width_m, lines):
         xy = centre_xy[None, :] + s[:, None] * uphill_xy[None, :] + t * across[None, :]
         world = np.c_[xy, height_at(xy)]
-        cam = world @ camera_from_world[:3, :3].T + camera_from_world[:3, 3]
-        front = cam[:, 2] > 0.1
-        z = np.where(front, cam[:, 2], 1.0)
-        u, v = k.fx * cam[:, 0] / z + k.cx, k.fy * cam[:, 1] / z + k.cy
-        ok = front & (u >= 0) & (u <= k.width - 1) & (v >= 0) & (v <= k.height - 1)
-        if frame.depth is not None:
-            kd = k.scaled(frame.depth.shape[1], frame.depth.shape[0])
-            ud = np.clip(np.round(kd.fx * cam[:, 0] / z + kd.cx), 0, kd.width - 1).astype(np.int64)
-            vd = np.clip(np.round(kd.fy * cam[:, 1] / z + kd.cy), 0, kd.height - 1).astype(np.int64)
-            d = frame.depth[vd, ud]
-            ok &= (d > 0) & (np.abs(d - z) <= 0.25 + 0.05 * z)
+        u, v, ok = seen_pixels(frame, world, slack_m=0.25)
         if ok.mean() < 0.8:
             continue
         line = cv2.remap(gray, u.astype(np.float32)[None, :], v.astype(np.float32)[None, :], cv2.INTER_LINEAR)[0]
