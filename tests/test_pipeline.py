@@ -37,8 +37,11 @@ def test_a_failing_stage_is_recorded_per_frame_or_raised_when_strict() -> None:
     pipe = Pipeline(PipelineConfig(parser=None, keyframes=KeyframeConfig(enabled=False)))  # every frame runs every stage
     for frame in make_frames(3, depth_size=None):  # the geometric structure detector needs depth
         pipe.add(frame)
-    assert [(f["stage"], f["frame"]) for f in pipe.failures] == [("structures", 0), ("structures", 1), ("structures", 2)]
-    assert "has no depth" in pipe.failures[0]["message"] and pipe.scene().provenance["failures"] == pipe.failures
+    assert [(f.stage, f.frame) for f in pipe.failures] == [("structures", 0), ("structures", 1), ("structures", 2)]
+    assert "has no depth" in pipe.failures[0].message
+    assert pipe.scene().provenance["failures"] == [
+        {"stage": "structures", "frame": i, "message": pipe.failures[i].message} for i in range(3)
+    ]
     assert pipe._views == {}  # no sign, so no frame is worth keeping for parsing
     with pytest.raises(DataError, match="has no depth"):
         Pipeline(PipelineConfig(parser=None), strict=True).add(make_frames(1, depth_size=None)[0])
@@ -49,7 +52,8 @@ def test_ground_without_signs_says_why() -> None:
     pipe.extend(make_frames(2))
     result = pipe.ground("Pharmacy")
     assert result.candidate is None and result.subgoal is None and result.sign is None and result.map is None
-    assert result.failures[0]["stage"] == "match" and "not on any sign" in result.failures[0]["message"]
+    assert result.failures[0].stage == "match" and "not on any sign" in result.failures[0].message
+    assert result.failures[0].frame is None
 
 
 def test_bad_sources_and_configs_are_clear_errors() -> None:

@@ -94,8 +94,9 @@ def test_goal_absent_from_all_signs() -> None:
     scene = scene_from_polygon(t_junction(), sign_xy=(2.9, 0.0), sign_forward=(1.0, 0.0), cues=T_CUES)
     g = ground(scene, "Baggage Claim", R)
     assert g.matched is None and g.subgoal is None and g.answer is None
-    assert g.failures[0]["stage"] == "match"
+    assert g.failures[0].stage == "match"
     assert g.to_json_dict()["matched"] is None
+    assert g.to_json_dict()["failures"] == [{"stage": "match", "message": "'Baggage Claim' is not on any sign (threshold 90)"}]
 
 
 def test_missing_structure_is_an_explicit_failure() -> None:

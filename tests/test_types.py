@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from signscene.errors import DataError
-from signscene.types import Frame, Intrinsics
+from signscene.types import Failure, Frame, Intrinsics
 
 K = Intrinsics(fx=50.0, fy=50.0, cx=31.5, cy=23.5, width=64, height=48)
 
@@ -67,3 +67,14 @@ def test_detection_validation() -> None:
         base.update(kwargs)
         with pytest.raises(DataError):
             Detection(**base)  # type: ignore[arg-type]
+
+
+def test_failure_json_keeps_the_key_order_and_drops_a_missing_frame() -> None:
+    import json
+
+    read = Failure(stage="read", frame=5, message="cannot decode image")
+    assert json.dumps(read.to_json_dict()) == '{"stage": "read", "frame": 5, "message": "cannot decode image"}'
+    goal = Failure(stage="match", frame=None, message="not on any sign")
+    assert json.dumps(goal.to_json_dict()) == '{"stage": "match", "message": "not on any sign"}'
+    with pytest.raises(AttributeError):
+        read.stage = "signs"  # type: ignore[misc]

@@ -73,7 +73,7 @@ def build_scene(
         keyframes=pipe.keyframe_summary(),
         oracle=pipe.oracle,
         timings_s={k: round(v, 4) for k, v in timings.items()},
-        failures=pipe.failures + list(provenance.get("failures", [])),
+        failures=[f.to_json_dict() for f in pipe.failures] + list(provenance.get("failures", [])),
     )
     if scenario.skipped_poses:
         skipped = dict(provenance.get("skipped", {}))

@@ -20,7 +20,7 @@ import numpy as np
 from signscene.errors import DataError
 from signscene.instructions import Instruction, as_instruction
 
-__all__ = ["Intrinsics", "Frame", "Detection", "Cue"]
+__all__ = ["Intrinsics", "Frame", "Detection", "Cue", "Failure"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -246,3 +246,31 @@ class Cue:
 
     def to_json_dict(self) -> dict[str, str]:
         return {"location": self.location, "instruction": self.instruction.value}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Failure:
+    """One recorded failure of a stage: the run goes on (``--strict`` raises it instead).
+
+    Attributes:
+        stage: what failed (``"read"``, ``"signs"``, ``"match"``, ``"reason"``, ``"options"``...).
+        frame: the frame index it failed on, or None for a failure of no one frame (a goal
+            that matched no sign, a query's option).
+        message: what went wrong, for a person.
+
+    Example:
+        >>> Failure(stage="read", frame=5, message="cannot decode image").to_json_dict()
+        {'stage': 'read', 'frame': 5, 'message': 'cannot decode image'}
+        >>> Failure(stage="match", frame=None, message="not on any sign").to_json_dict()
+        {'stage': 'match', 'message': 'not on any sign'}
+    """
+
+    stage: str
+    frame: str | int | None
+    message: str
+
+    def to_json_dict(self) -> dict[str, str | int]:
+        """``{"stage", "frame", "message"}`` in that order; ``frame`` left out when None."""
+        if self.frame is None:
+            return {"stage": self.stage, "message": self.message}
+        return {"stage": self.stage, "frame": self.frame, "message": self.message}

@@ -232,7 +232,7 @@ class SignSceneAgent(HarnessAgent):
         g = ground(scene, self.goal, self.reasoner, threshold=self.config.threshold, render=self.config.render)
         letters, points = self._query_points(scenario_dir)
         if g.subgoal is None or not letters:
-            why = g.failures[0]["message"] if g.failures else ("no query" if not letters else "no subgoal")
+            why = g.failures[0].message if g.failures else ("no query" if not letters else "no subgoal")
             self.log.append({"scenario": name, "action": "back", "why": why})
             return "back"
         if not points:

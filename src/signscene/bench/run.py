@@ -39,6 +39,7 @@ from signscene.map.scene import SignScene
 from signscene.parallel import Executor, ExecutorSpec, TaskFailure, ordered_map
 from signscene.reason.ground import choose_option, ground, lift_pixel
 from signscene.timing import timed
+from signscene.types import Failure
 
 __all__ = ["run_benchmark", "run_scenario", "scene_path", "slug"]
 
@@ -82,7 +83,7 @@ def run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> li
     truth_by_dest = _truth_instructions(scenario)
     sign_centres = _truth_sign_centres(scenario)
     options: dict[str, np.ndarray] = {}
-    option_failures: list[str] = []
+    option_failures: list[Failure] = []
     if query is not None:
         # In frame order: a video is decoded forward, and a read behind the decoder restarts it.
         for o in sorted(query.options, key=lambda o: scenario.position_of(o.frame_id)):
@@ -90,7 +91,7 @@ def run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> li
                 options[o.letter] = lift_pixel(scenario.frame_by_id(o.frame_id), o.point_uv,
                                                min_confidence=config.min_confidence)
             except SignSceneError as exc:
-                option_failures.append(f"option {o.letter}: {exc}")
+                option_failures.append(Failure(stage="options", frame=None, message=f"option {o.letter}: {exc}"))
     records: list[dict[str, Any]] = []
     for q in queries:
         timings = dict(build)
@@ -112,7 +113,7 @@ def run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> li
             "option_distances_m": {k: round(v, 3) for k, v in dists.items()},
             "vlm_calls": getattr(reasoner, "calls", 0),
             "timings_s": {"build": round(timings["build"], 3), "ground": round(timings["ground"], 4)},
-            "failures": list(g.failures) + [{"stage": "options", "message": m} for m in option_failures],
+            "failures": [f.to_json_dict() for f in (*g.failures, *option_failures)],
             "source": q.source,
         }
         record["parse_correct"] = (
@@ -201,7 +202,7 @@ def _failed(
         "key": q.key, "env": q.env, "scenario": q.scenario, "destination": q.destination, "truth": q.answer,
         "answer": None, "correct": False, "method": config.method, "options": options, "matched": None,
         "instruction": None, "truth_instruction": truth_instruction, "parse_correct": None, "failure_stage": stage,
-        "failures": [{"stage": stage, "message": message}], "source": q.source,
+        "failures": [Failure(stage=stage, frame=None, message=message).to_json_dict()], "source": q.source,
     }
 
 

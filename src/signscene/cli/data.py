@@ -139,7 +139,7 @@ def _cmd_ground(args: argparse.Namespace) -> int:
     print(f"goal      {args.goal!r} matched {m.location!r} on sign {m.sign_id} (score {m.score:.0f})")
     print(f"sign says {m.instruction.value}")
     if result.answer is None:
-        print(f"answer    none: {result.failures[0]['message'] if result.failures else 'no decision'}")
+        print(f"answer    none: {result.failures[0].message if result.failures else 'no decision'}")
     else:
         print(f"answer    {result.answer}{' (tie)' if result.decision and result.decision.tie else ''}: {result.decision.reason if result.decision else ''}")
         sub = result.subgoal

@@ -33,7 +33,7 @@ from signscene.reason.match import DEFAULT_MATCH_THRESHOLD
 from signscene.signs.base import SignParser
 from signscene.timing import timed
 from signscene.truth import TRUTH_BACKEND, truth_roles
-from signscene.types import Detection, Frame
+from signscene.types import Detection, Failure, Frame
 
 __all__ = ["Pipeline"]
 
@@ -63,7 +63,7 @@ class Pipeline:
             robot's detectors; ``provenance["backends"]`` calls each ``"given"``.
 
     Attributes:
-        failures: ``{"stage", "frame", "message"}`` of every frame that failed, in order.
+        failures: the :class:`~signscene.types.Failure` of every frame that failed, in order.
         timings_s: seconds spent per stage (:data:`STAGES`).
         frames_added: frames passed to :meth:`add`.
         tracked_frames: frames that were not keyframes (boards tracked, no backend run).
@@ -108,7 +108,7 @@ class Pipeline:
         self._reasoner = reasoner
         self._views: dict[int, Frame] = {}
         self._parsed: dict[_ParseKey, _Parsed] = {}
-        self.failures: list[dict[str, Any]] = []
+        self.failures: list[Failure] = []
         self.timings_s = dict.fromkeys(STAGES, 0.0)
         self.frames_added = 0
 
@@ -226,7 +226,7 @@ class Pipeline:
         if self.strict:
             raise exc
         log.warning("frame %d: %s failed: %s", frame_index, stage, exc)
-        self.failures.append({"stage": stage, "frame": int(frame_index), "message": str(exc)})
+        self.failures.append(Failure(stage=stage, frame=int(frame_index), message=str(exc)))
 
     # --- scene and goals out ---------------------------------------------------------------
 
@@ -261,7 +261,7 @@ class Pipeline:
         """The SignScene of every frame added so far, its signs read by the parser.
 
         ``provenance`` names the backends, ``oracle`` (the roles that read simulator truth),
-        the stride, per-stage timings and the recorded failures.
+        the stride, per-stage timings and the recorded failures (as JSON, like the rest of it).
         """
         scene = self.fused()
         parser = self.parser
@@ -274,7 +274,7 @@ class Pipeline:
             keyframes=self.keyframe_summary(),
             oracle=self.oracle,
             timings_s={k: round(v, 4) for k, v in self.timings_s.items()},
-            failures=list(self.failures) + list(provenance.get("failures", [])),
+            failures=[f.to_json_dict() for f in self.failures] + list(provenance.get("failures", [])),
         )
         return SignScene(signs=scene.signs, structures=scene.structures, paths=scene.paths, provenance=provenance)
 

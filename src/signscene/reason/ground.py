@@ -20,7 +20,7 @@ from signscene.map.render import RenderConfig, TopDownMap, render_sign_map
 from signscene.map.scene import SceneSign, SignScene
 from signscene.reason.geometric import Decision
 from signscene.reason.match import DEFAULT_MATCH_THRESHOLD, LocationMatch, best_match
-from signscene.types import Cue, Frame
+from signscene.types import Cue, Failure, Frame
 
 __all__ = ["Reasoner", "Grounding", "ground", "lift_pixel", "choose_option"]
 
@@ -46,7 +46,7 @@ class Grounding:
         subgoal: (3,) world point, or None.
         heading_rad: yaw (about world z) from the sign toward the subgoal, or None.
         topdown: the rendered map used, or None.
-        failures: stage and message of everything that went wrong (the run goes on).
+        failures: what went wrong, stage by stage (the run goes on); ``frame`` is None.
         sign: the matched sign, or None.
     """
 
@@ -56,7 +56,7 @@ class Grounding:
     subgoal: np.ndarray | None
     heading_rad: float | None
     topdown: TopDownMap | None
-    failures: tuple[dict[str, str], ...] = field(default=())
+    failures: tuple[Failure, ...] = field(default=())
     sign: SceneSign | None = None
 
     @property
@@ -88,7 +88,7 @@ class Grounding:
             else [{"label": c.label, "position": list(c.world)} for c in self.topdown.candidates]
             + [{"label": s.label, "position": list(s.world)} for s in self.topdown.structures],
             "raw_reply": None if self.decision is None else self.decision.raw_reply,
-            "failures": list(self.failures),
+            "failures": [f.to_json_dict() for f in self.failures],
         }
 
 
@@ -109,14 +109,14 @@ def ground(
     if match is None:
         return Grounding(
             goal=goal, matched=None, decision=None, subgoal=None, heading_rad=None, topdown=None,
-            failures=({"stage": "match", "message": f"{goal!r} is not on any sign (threshold {threshold:g})"},),
+            failures=(Failure(stage="match", frame=None, message=f"{goal!r} is not on any sign (threshold {threshold:g})"),),
         )
     try:
         topdown = render_sign_map(scene, match.sign_id, **(render or RenderConfig()).options())
     except DataError as exc:
         return Grounding(
             goal=goal, matched=match, decision=None, subgoal=None, heading_rad=None, topdown=None,
-            failures=({"stage": "render", "message": str(exc)},), sign=scene.sign(match.sign_id),
+            failures=(Failure(stage="render", frame=None, message=str(exc)),), sign=scene.sign(match.sign_id),
         )
     sign = scene.sign(match.sign_id)
     try:
@@ -124,11 +124,11 @@ def ground(
     except SignSceneError as exc:
         return Grounding(
             goal=goal, matched=match, decision=None, subgoal=None, heading_rad=None, topdown=topdown,
-            failures=({"stage": "reason", "message": str(exc)},), sign=sign,
+            failures=(Failure(stage="reason", frame=None, message=str(exc)),), sign=sign,
         )
-    failures: tuple[dict[str, str], ...] = ()
+    failures: tuple[Failure, ...] = ()
     if decision.failure:
-        failures = ({"stage": "reason", "message": decision.reason},)
+        failures = (Failure(stage="reason", frame=None, message=decision.reason),)
     subgoal = heading = None
     if decision.answer is not None:
         subgoal = np.array(topdown.position_of(decision.answer))

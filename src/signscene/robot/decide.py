@@ -27,7 +27,7 @@ def ground(ctx: ActiveSignScene) -> Step:
     if ctx.on_decision is not None:
         ctx.on_decision(g, leg.parsed)
     if g.subgoal is None:
-        why = g.failures[0]["message"] if g.failures else "no subgoal"
+        why = g.failures[0].message if g.failures else "no subgoal"
         return Step(State.FAILED, f"grounding failed: {why}")
     return Step(State.GO, f"answer {g.answer!r}: {g.decision.reason if g.decision else ''}")
 
