@@ -126,3 +126,16 @@ def test_symbols_are_not_paired_across_a_panel_divider(parser: OfflineSignParser
     got = {(c.location.upper(), c.instruction) for c in result.cues}
     for name, instr in (("STALLS 9 TO 35", I.BACKWARDS), ("BAYS 1 TO 6", I.FORWARD_RIGHT), ("NURSING ROOM", I.LEFT)):
         assert (name, instr) in got, got
+
+
+@pytest.mark.parametrize("family", ["civic_serif", "mall_gold", "hospital_blue"])
+def test_an_arrow_between_the_middle_lines_of_a_list_of_four(parser: OfflineSignParser, family: str) -> None:
+    """An arrow centred on a list of four names reaches none of its lines alone; with a second
+    list and arrow below it in the same column, both lists keep their own arrow (the four
+    names were once read as "you are here" lines)."""
+    upper = ["Hill Field Annex", "Pier B Taxi Stand", "Hall H Drop-off Point", "Lift Lobby @L8"]
+    lower = ["Departure Hall B1/B4", "Cross Market Tower", "Pharmacy @L4"]
+    board = paint_board((), [(I.LEFT, upper), (I.BACKWARDS_RIGHT, lower)], family=get_family(family), layout=L.GROUPED, row_px=48)
+    result = parser.parse(board.image)
+    got = {c.location.upper(): c.instruction for c in result.cues}
+    assert got == {**{n.upper(): I.LEFT for n in upper}, **{n.upper(): I.BACKWARDS_RIGHT for n in lower}}, got

@@ -112,15 +112,24 @@ def same_column(a: Box, b: Box, h: float) -> bool:
             or abs(a[0] + a[2] - b[0] - b[2]) <= 2 * _ALIGN * h)
 
 
-def beside(d: Draft, tall: list[Tall], same_row: list[Draft], h: float, *, max_gap: float = _BESIDE) -> int | None:
+def beside(
+    d: Draft, tall: list[Tall], same_row: list[Draft], h: float, *, max_gap: float = _BESIDE, centred: bool = False
+) -> int | None:
     """The tall symbol beside a line (overlapping its height, at most ``max_gap`` text
-    heights away, no other text between them), nearest first."""
+    heights away, no other text between them), nearest first.
+
+    ``centred``: ``d`` is a list of lines, and the symbol's centre must lie within its
+    height (a symbol beside a list of four names covers only a part of it).
+    """
     assert d.text_box is not None
     tx0, ty0, tx1, ty1 = d.text_box
     best: tuple[float, int] | None = None
     for k, t in enumerate(tall):
         sx0, sy0, sx1, sy1 = t.box
-        if min(ty1, sy1) - max(ty0, sy0) < 0.3 * (ty1 - ty0):
+        if centred:
+            if not ty0 <= (sy0 + sy1) / 2 <= ty1:
+                continue
+        elif min(ty1, sy1) - max(ty0, sy0) < 0.3 * (ty1 - ty0):
             continue
         right = sx0 >= tx1 - 0.2 * h
         gap = sx0 - tx1 if right else tx0 - sx1
@@ -132,6 +141,42 @@ def beside(d: Draft, tall: list[Tall], same_row: list[Draft], h: float, *, max_g
         if best is None or gap < best[0]:
             best = (gap, k)
     return None if best is None else best[1]
+
+
+def _runs_without_symbol(members: Sequence[int], drafts: Sequence[Draft]) -> list[list[int]]:
+    """Runs of two or more consecutive lines of a group (top to bottom) without a symbol."""
+    runs: list[list[int]] = [[]]
+    for i in members:
+        if drafts[i].symbol is None:
+            runs[-1].append(i)
+        elif runs[-1]:
+            runs.append([])
+    return [r for r in runs if len(r) > 1]
+
+
+def _share_beside_list(run: Sequence[int], drafts: Sequence[Draft], tall: list[Tall], h: float) -> None:
+    """Give a list of lines without symbols the tall symbol set beside its middle.
+
+    Such a symbol may reach none of the lines alone (an arrow centred between the second and
+    third of four names), and the list may be only a part of its group (a second arrow lower
+    down, beside the group's other names, with no rule between the two lists).
+    """
+    span = Draft(row=drafts[run[0]].row, board=drafts[run[0]].board, symbol=None, symbol_box=None,
+                 text_box=(min(drafts[i].text_box[0] for i in run), min(drafts[i].text_box[1] for i in run),
+                           max(drafts[i].text_box[2] for i in run), max(drafts[i].text_box[3] for i in run)))
+    others = [o for o in drafts if o.text_box is not None and all(o is not drafts[i] for i in run)
+              and min(o.text_box[3], span.text_box[3]) - max(o.text_box[1], span.text_box[1]) > 0]
+    # A list's symbol may stand at the far edge of its panel (a column of symbols at the
+    # right): any distance, with no other text between them, as long as it sits level with
+    # the middle of the list.
+    k = beside(span, tall, others, h, max_gap=np.inf, centred=True)
+    if k is not None and not _level_with_middle(tall[k].box, span.text_box):
+        k = beside(span, tall, others, h, centred=True)
+    if k is None:
+        return
+    for i in run:
+        d = drafts[i]
+        d.symbol, d.symbol_box, d.own, d.tall = tall[k].match, tall[k].box, False, k
 
 
 def _level_with_middle(symbol: Box, span: Box) -> bool:
@@ -204,28 +249,12 @@ def share_symbols(drafts: list[Draft], tall: list[Tall], mask: np.ndarray | None
     for i in texts:
         groups.setdefault(group_of[i], []).append(i)
     for members in groups.values():
+        for run in _runs_without_symbol(members, drafts):
+            _share_beside_list(run, drafts, tall, h)
         symbols: list[Draft] = []
         for i in members:
             if drafts[i].symbol is not None and not any(same_symbol(drafts[i], o) for o in symbols):
                 symbols.append(drafts[i])
-        if not symbols and len(members) > 1:
-            # A symbol set beside the middle of its list may reach none of the lines alone.
-            span = Draft(row=drafts[members[0]].row, board=drafts[members[0]].board, symbol=None, symbol_box=None,
-                          text_box=(min(drafts[i].text_box[0] for i in members), min(drafts[i].text_box[1] for i in members),
-                                    max(drafts[i].text_box[2] for i in members), max(drafts[i].text_box[3] for i in members)))
-            others = [o for o in drafts if o.text_box is not None and all(o is not drafts[i] for i in members)
-                      and min(o.text_box[3], span.text_box[3]) - max(o.text_box[1], span.text_box[1]) > 0]
-            # A list's symbol may stand at the far edge of its panel (a column of symbols
-            # at the right): any distance, with no other text between them, as long as it
-            # sits level with the middle of the list.
-            k = beside(span, tall, others, h, max_gap=np.inf)
-            if k is not None and not _level_with_middle(tall[k].box, span.text_box):
-                k = beside(span, tall, others, h)
-            if k is not None:
-                for i in members:
-                    d = drafts[i]
-                    d.symbol, d.symbol_box, d.own, d.tall = tall[k].match, tall[k].box, False, k
-                continue
         if len(symbols) == 1:
             src = symbols[0]
             for i in members:
