@@ -19,13 +19,14 @@ from signscene.bench.run import run_benchmark
 from signscene.errors import ConfigError, DataError
 from signscene.bench.stats import mcnemar_exact, wilson_interval
 from signscene.bench.tasks import run_task
+from signscene.build import BuildConfig
 from signscene.cli import main
 from signscene.io import DEAD_END, Query, QueryOption, TaskGraph, write_query
 from signscene.map.render import RenderConfig
 from signscene.sim.dataset import DatasetConfig, simulate_dataset
 from signscene.sim.record import RecordConfig
 
-FAST = dict(signs="annotations", paths="annotations", parser="offline")
+FAST = dict(build=BuildConfig(signs="annotations", paths="annotations"), parser="offline")
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +107,7 @@ def test_default_pipeline_reads_no_truth(dataset: Path, tmp_path: Path, capsys: 
 
     Every second frame (``stride=2``, the default backends otherwise) keeps the two runs within the suite's time.
     """
-    summary = run_benchmark(dataset, tmp_path / "with", BenchConfig(stride=2))
+    summary = run_benchmark(dataset, tmp_path / "with", BenchConfig(build=BuildConfig(stride=2)))
     assert summary["oracle"] == [] and summary["label"] == "signscene"
     assert summary["perception"] == {"signs": "ocr", "paths": "seeded", "structures": "geometric"}
     q = summary["queries"]
@@ -123,7 +124,7 @@ def test_default_pipeline_reads_no_truth(dataset: Path, tmp_path: Path, capsys: 
         # Tests run as root, where chmod 000 does not stop reads: a file where the folder was does.
         shutil.rmtree(folder)
         folder.write_text("not the simulator's truth\n")
-    blind = run_benchmark(hidden, tmp_path / "without", BenchConfig(stride=2))
+    blind = run_benchmark(hidden, tmp_path / "without", BenchConfig(build=BuildConfig(stride=2)))
     assert blind["perception"] == summary["perception"] and blind["oracle"] == []
 
     def answers(run: Path) -> dict[str, tuple[object, ...]]:
@@ -175,18 +176,45 @@ def test_default_pipeline_reads_no_truth(dataset: Path, tmp_path: Path, capsys: 
     assert grounded  # at least one goal reaches a subgoal, so the comparison means something
 
 
+def test_bench_config_is_recorded_flat_and_read_back() -> None:
+    from signscene.fuse import FusionConfig
+    from signscene.fuse.keyframes import KeyframeConfig
+    from signscene.reason.factory import ReasonerConfig
+
+    record = BenchConfig().effective().to_json_dict()
+    assert list(record) == ["method", "signs", "paths", "structures", "oracle", "parser", "reasoner", "vlm", "threshold",
+                            "render", "stride", "keyframes", "max_views", "prompts", "depth", "masks", "backend_options",
+                            "vlm_options", "seed", "min_confidence"]
+    assert (record["signs"], record["structures"], record["reasoner"], record["threshold"]) == ("ocr", "geometric", "geometric", 90.0)
+    assert record["keyframes"] is True and record["oracle"] == () and record["render"]["size_px"] == 640
+    assert BenchConfig(build=BuildConfig(structures=None)).effective().to_json_dict()["structures"] == "none"
+    custom = BenchConfig(
+        method="no-temporal", oracle=("paths",), max_views=2, min_confidence=0,
+        build=BuildConfig(stride=2, keyframes=KeyframeConfig(min_rotation_deg=10.0), fusion=FusionConfig(tau_dist_m=4.0),
+                          backend_options={"signs": {"min_score": 0.5}}),
+        reasoner=ReasonerConfig(threshold=80.0, vlm_options={"no_cache": True}),
+    )
+    again = json.loads(json.dumps(custom.to_json_dict()))
+    assert again["keyframes"]["min_rotation_deg"] == 10.0 and again["fusion"]["tau_dist_m"] == 4.0
+    assert list(again).index("fusion") == list(again).index("keyframes") + 1
+    assert BenchConfig.from_json_dict(again) == custom
+    assert BenchConfig.from_json_dict(record) == BenchConfig().effective()
+    with pytest.raises(ConfigError, match="'stride'"):
+        BenchConfig.from_json_dict({k: v for k, v in record.items() if k != "stride"})
+
+
 def test_oracle_stages_are_labelled(dataset: Path, tmp_path: Path) -> None:
     assert parse_oracle("structures, signs") == ("signs", "structures") and parse_oracle("") == ()
     with pytest.raises(ConfigError, match="signs, paths, structures"):
         parse_oracle("signs,depth")
     with pytest.raises(ConfigError, match="auto"):
-        BenchConfig(structures="auto").effective()
+        BenchConfig(build=BuildConfig(structures="auto")).effective()
     config = BenchConfig(oracle=("structures",))
     assert config.perception() == {"signs": "ocr", "paths": "seeded", "structures": "annotations"}
     assert config.label() == "signscene+oracle(structures)"
     # Naming the truth backend is the same ablation, labelled the same way.
     assert BenchConfig(**FAST).truth_stages() == ["signs", "paths"]
-    assert BenchConfig(method="reasonnav", oracle=("paths",)).effective().paths == "annotations"
+    assert BenchConfig(method="reasonnav", oracle=("paths",)).effective().build.paths == "annotations"
     summary = run_benchmark(dataset, tmp_path / "oracle", BenchConfig(oracle=("signs", "paths", "structures")))
     assert summary["oracle"] == ["signs", "paths", "structures"]
     assert summary["perception"] == {"signs": "annotations", "paths": "annotations", "structures": "annotations"}

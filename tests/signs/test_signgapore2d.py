@@ -441,12 +441,13 @@ def test_smoke_doctests() -> None:
 def test_bench_config_records_and_checks_the_prompt_set() -> None:
     from signscene.bench.report import summarize_run
     from signscene.bench.config import BenchConfig
+    from signscene.reason.factory import ReasonerConfig
 
-    config = BenchConfig(parser="vlm", vlm="scripted:test", prompts="paper").effective()
+    config = BenchConfig(parser="vlm", reasoner=ReasonerConfig(vlm="scripted:test"), prompts="paper").effective()
     summary = summarize_run([], [], config, dataset="data")
     assert summary["prompts"] == "paper" and summary["config"]["prompts"] == "paper"
     assert summarize_run([], [], BenchConfig().effective(), dataset="data")["prompts"] == "none"  # offline parser
     with pytest.raises(ConfigError, match="parser 'offline' asks no VLM"):
         BenchConfig(prompts="paper").effective()
     with pytest.raises(ConfigError, match="'reasonnav' has its own prompts"):
-        BenchConfig(method="reasonnav", vlm="scripted:test", prompts="paper").effective()
+        BenchConfig(method="reasonnav", reasoner=ReasonerConfig(vlm="scripted:test"), prompts="paper").effective()

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from signscene.bench.config import BenchConfig, reasoner_for
+from signscene.bench.config import BenchConfig
 from signscene.bench.scenes import build_for_method
 from signscene.errors import ConfigError, SignSceneError
 from signscene.io import open_scenario
@@ -161,7 +161,7 @@ class SignSceneAgent(HarnessAgent):
         self.config = (config if config is not None else BenchConfig()).effective()
         self.scenes_dir = None if scenes_dir is None else Path(scenes_dir)
         self.strict = strict
-        self.reasoner = reasoner_for(self.config)
+        self.reasoner = self.config.reasoner.create()
         self.tried: dict[str, set[str]] = {}
         self._scenes: dict[Path, SignScene] = {}
         self._options: dict[Path, tuple[list[str], dict[str, np.ndarray]]] = {}
@@ -225,11 +225,11 @@ class SignSceneAgent(HarnessAgent):
         name = scenario_dir.name
         scene = self._scene(scenario_dir)
         here = [m for m in match_locations(scene, self.goal, include_locational=True)
-                if m.instruction.value == "locational" and m.score >= self.config.threshold]
+                if m.instruction.value == "locational" and m.score >= self.config.reasoner.threshold]
         if here:
             self.log.append({"scenario": name, "action": "done", "why": f"'you are here' line {here[0].location!r}"})
             return "done"
-        g = ground(scene, self.goal, self.reasoner, threshold=self.config.threshold, render=self.config.render)
+        g = ground(scene, self.goal, self.reasoner, threshold=self.config.reasoner.threshold, render=self.config.render)
         letters, points = self._query_points(scenario_dir)
         if g.subgoal is None or not letters:
             why = g.failures[0].message if g.failures else ("no query" if not letters else "no subgoal")

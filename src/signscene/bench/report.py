@@ -11,13 +11,15 @@ from __future__ import annotations
 
 import json
 from collections import Counter, defaultdict
-from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from signscene.bench.stats import mcnemar_exact, wilson_interval
 from signscene.errors import DataError
 from signscene.instructions import meaning
+
+if TYPE_CHECKING:
+    from signscene.bench.config import BenchConfig
 
 __all__ = ["KINDS", "by_kind", "chance", "compare_runs", "load_run", "summarize_run", "truth_line", "write_report"]
 
@@ -63,14 +65,17 @@ def _num(name: str) -> tuple[int, str]:
     return (int(digits) if digits else 0, name)
 
 
-def _prompts_used(config: Any) -> str:
+def _prompts_used(config: BenchConfig) -> str:
     from signscene.signs.understand import prompt_set_used
 
-    return prompt_set_used(config.parser, vlm_spec=config.vlm, prompts=getattr(config, "prompts", "signscene"))
+    return prompt_set_used(config.parser, vlm_spec=config.reasoner.vlm, prompts=config.prompts)
 
 
-def summarize_run(records: list[dict[str, Any]], tasks: list[dict[str, Any]], config: Any, *, dataset: str) -> dict[str, Any]:
-    """The ``summary.json`` of a run; ``config`` is the :class:`~signscene.bench.config.BenchConfig` as run."""
+def summarize_run(
+    records: list[dict[str, Any]], tasks: list[dict[str, Any]], config: BenchConfig, *, dataset: str
+) -> dict[str, Any]:
+    """The ``summary.json`` of a run; ``config`` is the :class:`~signscene.bench.config.BenchConfig` as run
+    (``summary["config"]`` is its :meth:`~signscene.bench.config.BenchConfig.to_json_dict`)."""
     from signscene.bench.methods import METHOD_LABELS
 
     correct = sum(bool(r["correct"]) for r in records)
@@ -91,7 +96,7 @@ def summarize_run(records: list[dict[str, Any]], tasks: list[dict[str, Any]], co
         "description": METHOD_LABELS[config.method],
         "perception": config.perception(),
         "oracle": config.truth_stages(),
-        "config": asdict(config),
+        "config": config.to_json_dict(),
         "prompts": _prompts_used(config),
         "dataset": dataset,
         "queries": {"correct": correct, "total": total, "accuracy": round(correct / total, 4) if total else 0.0,

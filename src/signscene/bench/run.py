@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from signscene.bench.agents import random_letter
-from signscene.bench.config import BenchConfig, reasoner_for
+from signscene.bench.config import BenchConfig
 from signscene.bench.queries import BenchQuery, collect_queries
 from signscene.bench.scenes import build_for_method
 from signscene.bench.tasks import HARNESS_RULES, run_tasks
@@ -78,7 +78,7 @@ def run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> li
     path = scene_path(out, queries[0].env, queries[0].scenario)
     path.parent.mkdir(parents=True, exist_ok=True)
     scene.save(path)
-    reasoner = reasoner_for(config)
+    reasoner = config.reasoner.create()
     # The judge's side: read after the scene is built, never by it.
     truth_by_dest = _truth_instructions(scenario)
     sign_centres = _truth_sign_centres(scenario)
@@ -96,7 +96,7 @@ def run_scenario(args: tuple[str, list[dict[str, Any]], BenchConfig, str]) -> li
     for q in queries:
         timings = dict(build)
         with timed("ground", into=timings):
-            g = ground(scene, q.destination, reasoner, threshold=config.threshold, render=config.render)
+            g = ground(scene, q.destination, reasoner, threshold=config.reasoner.threshold, render=config.render)
             letter, dists = (None, {})
             if g.subgoal is not None and options:
                 letter, dists = choose_option(g.subgoal, options)

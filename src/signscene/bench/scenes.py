@@ -18,8 +18,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from signscene.bench.config import BenchConfig
-from signscene.build import BuildConfig, build_scene, resolve_structures
-from signscene.fuse.keyframes import KeyframeConfig
+from signscene.build import build_scene, resolve_structures
 from signscene.io.signgapore import Scenario
 from signscene.map.scene import SignScene
 
@@ -36,13 +35,9 @@ def build_for_method(scenario: Scenario, config: BenchConfig) -> SignScene:
     from signscene.signs.understand import make_scene_parser
 
     config = config.effective()
-    structures = resolve_structures(config.structures)
-    build = BuildConfig(
-        signs=config.signs, structures=structures, paths=config.paths, depth=config.depth, masks=config.masks,
-        stride=config.stride, keyframes=KeyframeConfig(enabled=config.keyframes), backend_options=config.backend_options,
-    )
-    parse = make_scene_parser(config.parser, vlm_spec=config.vlm, vlm_options=config.vlm_options, max_views=config.max_views,
-                              prompts=config.prompts)
+    build = replace(config.build, structures=resolve_structures(config.build.structures))
+    parse = make_scene_parser(config.parser, vlm_spec=config.reasoner.vlm, vlm_options=config.reasoner.vlm_options,
+                              max_views=config.max_views, prompts=config.prompts)
     if config.method in ("signscene", "no-temporal"):
         return build_scene(scenario, build, parse_signs=parse)
     full = build_scene(scenario, build)
@@ -55,7 +50,7 @@ def build_for_method(scenario: Scenario, config: BenchConfig) -> SignScene:
         if first is None:
             return parse(full, scenario)
         upto = scenario.position_of(first)
-        partial = _SubScenario(scenario, list(range(0, upto + 1, config.stride)))
+        partial = _SubScenario(scenario, list(range(0, upto + 1, build.stride)))
         return build_scene(partial, few, parse_signs=parse)  # type: ignore[arg-type]
     # egocentric: the single frame that shows a sign best.
     best = max(((v.rank_score, v.frame_index) for s in full.signs for v in s.views), default=None)

@@ -18,6 +18,7 @@ from signscene.cli.common import (
     progress_bar,
     vlm_options_from,
 )
+from signscene.cli.options import add_config_option
 
 
 def _cmd_sim(args: argparse.Namespace) -> int:
@@ -83,17 +84,20 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from signscene.bench.config import BenchConfig
     from signscene.bench.methods import parse_oracle
     from signscene.bench.run import run_benchmark
-    from signscene.build import resolve_structures
+    from signscene.build import BuildConfig, resolve_structures
+    from signscene.fuse.keyframes import KeyframeConfig
+    from signscene.reason.factory import ReasonerConfig
 
     oracle = parse_oracle(args.oracle)
     structures = "annotations" if "structures" in oracle else resolve_structures(args.structures)
     chosen = {"signs": args.signs, "structures": structures, "paths": args.paths, "depth": args.depth, "masks": args.masks}
     config = BenchConfig(
-        method=args.method, signs=args.signs, paths=args.paths, structures=args.structures, oracle=oracle,
-        parser=args.parser, reasoner=args.reasoner, vlm=args.vlm, threshold=args.threshold, stride=args.stride,
-        keyframes=not args.no_keyframes,
-        depth=args.depth, masks=args.masks, backend_options=backend_options_from(args, chosen),
-        vlm_options=vlm_options_from(args), seed=args.seed, min_confidence=args.min_confidence, prompts=args.prompts,
+        method=args.method, oracle=oracle, parser=args.parser, prompts=args.prompts, seed=args.seed,
+        min_confidence=args.min_confidence,
+        build=BuildConfig(signs=args.signs, paths=args.paths, structures=args.structures, depth=args.depth, masks=args.masks,
+                          stride=args.stride, keyframes=KeyframeConfig(enabled=args.keyframes),
+                          backend_options=backend_options_from(args, chosen)),
+        reasoner=ReasonerConfig(name=args.reasoner, vlm=args.vlm, vlm_options=vlm_options_from(args), threshold=args.threshold),
     )
     with progress_bar(None, f"bench {args.method}", args.quiet, unit="scenario", leave=True) as bar:
         def progress(done: int, total: int) -> None:
@@ -162,7 +166,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add the ``sim``, ``bench``, ``compare`` and ``demo`` commands."""
+    """Add the ``sim``, ``bench``, ``compare`` and ``demo`` commands (``bench``'s options from :class:`BenchConfig`)."""
+    from signscene.bench.config import BenchConfig
+    from signscene.fuse.keyframes import KeyframeConfig
+    from signscene.pipeline.config import BuildConfig
+    from signscene.reason.factory import REASONERS, ReasonerConfig
+
     sim = sub.add_parser(
         "sim",
         help="simulate a dataset in the SiGNgapore layout (worlds, signs, frames, queries, tasks)",
@@ -207,38 +216,28 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     )
     bench.add_argument("dataset", help="dataset root (SiGNgapore layout)")
     bench.add_argument("--out", required=True, help="output folder")
-    bench.add_argument(
-        "--method", choices=list(METHOD_LABELS), default="signscene",
-        help="; ".join(f"{name}: {text}" for name, text in METHOD_LABELS.items()) + " (default: signscene)",
-    )
-    bench.add_argument("--seed", type=int, default=0, help="seed of --method random (default: 0)")
-    bench.add_argument("--signs", default="ocr", help="sign detector (default: ocr)")
-    bench.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
-    bench.add_argument(
-        "--structures", default="geometric",
-        help="structure detector (default: geometric: escalators and stairs, up or down, travelators and lifts, "
-             "from depth and edges; 'none' for "
-             "none; 'annotations' is simulator truth, the same as --oracle structures)",
-    )
+    add_config_option(bench, BenchConfig, "method", choices=list(METHOD_LABELS),
+                      more_help="; ".join(f"{name}: {text}" for name, text in METHOD_LABELS.items()))
+    add_config_option(bench, BenchConfig, "seed")
+    for name in ("signs", "paths"):
+        add_config_option(bench, BuildConfig, name)
+    add_config_option(bench, BuildConfig, "structures", more_help="'annotations' is the same as --oracle structures")
     bench.add_argument(
         "--oracle", default="", metavar="STAGES",
         help="comma-separated stages among signs,paths,structures that use simulator truth (annotations/) instead of "
              "perception, e.g. --oracle structures; the summary, report and compare label the run as an oracle row "
              "(default: none, perception only)",
     )
-    bench.add_argument("--depth", default=None, help="depth estimator (default: the sensor depth)")
-    bench.add_argument("--masks", default=None, help="mask refiner for sign/structure boxes, e.g. sam2 (default: none)")
+    for name in ("depth", "masks"):
+        add_config_option(bench, BuildConfig, name)
     bench.add_argument("--models-dir", default=None, help="local model folders for the [models] backends (default: $SIGNSCENE_MODELS)")
     bench.add_argument("--backend-option", action="append", metavar="ROLE.OPTION=VALUE", help="extra backend option, repeatable")
-    bench.add_argument("--parser", default="offline", help="offline, vlm, agrawal, reasonnav (default: offline)")
+    add_config_option(bench, BenchConfig, "parser")
     add_prompts_argument(bench)
-    bench.add_argument("--reasoner", choices=["geometric", "vlm"], default="geometric")
-    bench.add_argument("--threshold", type=float, default=90.0, help="location match threshold (default: 90)")
-    bench.add_argument("--stride", type=int, default=1, help="use every n-th frame")
-    bench.add_argument("--no-keyframes", action="store_true",
-                       help="no keyframes: every frame through every backend (default: the sign detector runs on keyframes, "
-                            "when the camera has moved 0.5 m, turned 15 degrees or 1 s has passed; the boards already "
-                            "fused are tracked between them)")
+    add_config_option(bench, ReasonerConfig, "name", "--reasoner", choices=list(REASONERS))
+    add_config_option(bench, ReasonerConfig, "threshold")
+    add_config_option(bench, BuildConfig, "stride")
+    add_config_option(bench, KeyframeConfig, "enabled", "--no-keyframes")
     bench.add_argument("--jobs", type=int, default=1, help="parallel workers; results do not depend on it")
     add_executor_arguments(bench)
     bench.add_argument("--resume", action="store_true", help="skip scenarios and tasks already in DIR")
@@ -246,10 +245,7 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
         "--include-1b", action="store_true",
         help="also run the E1b environment and T1b tasks, which the authors' BenchmarkEngine skips (default: skipped)",
     )
-    bench.add_argument(
-        "--min-confidence", type=int, choices=[0, 1, 2], default=1,
-        help="lift query points only from depth of at least this confidence (0 = any depth; default: 1)",
-    )
+    add_config_option(bench, BenchConfig, "min_confidence", choices=[0, 1, 2])
     add_vlm_arguments(bench)
     bench.set_defaults(func=_cmd_bench)
 
