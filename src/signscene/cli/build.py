@@ -22,6 +22,7 @@ from signscene.cli.common import (
     rosbag_options_from,
     vlm_options_from,
 )
+from signscene.cli.options import add_config_option
 from signscene.cli.view import add_rerun_argument
 
 if TYPE_CHECKING:
@@ -31,7 +32,10 @@ __all__ = ["add_build_parser"]
 
 
 def add_build_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Register ``build`` on the ``signscene`` subcommands."""
+    """Register ``build`` on the ``signscene`` subcommands (backend and frame options from :class:`BuildConfig`)."""
+    from signscene.fuse.keyframes import KeyframeConfig
+    from signscene.pipeline.config import BuildConfig
+
     build = sub.add_parser(
         "build",
         help="build a SignScene (.signscene) from a scenario",
@@ -48,16 +52,8 @@ def add_build_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
     build.add_argument("--out", required=True,
                        help="output .signscene file; with several inputs a folder that gets NAME.signscene per input "
                             "(NAME the input's name, or PARENT_NAME such as E1_S1 where names repeat)")
-    build.add_argument("--signs", default="ocr", help="sign detector (see `signscene backends`; default: ocr)")
-    build.add_argument(
-        "--structures", default="geometric",
-        help="structure detector (default: geometric: escalators and stairs, up or down, travelators and lifts, "
-             "from depth and edges; 'none' for "
-             "none; 'annotations' is the simulator's truth, an ablation that the scene's provenance labels as oracle)",
-    )
-    build.add_argument("--paths", default="seeded", help="path segmenter (default: seeded)")
-    build.add_argument("--depth", default=None, help="depth estimator (default: the sensor depth at its own resolution)")
-    build.add_argument("--masks", default=None, help="mask refiner for sign/structure boxes, e.g. sam2 (default: the detector's masks)")
+    for name in ("signs", "structures", "paths", "depth", "masks"):
+        add_config_option(build, BuildConfig, name)
     build.add_argument(
         "--models-dir", default=None,
         help="folder of local model folders for the [models] backends (default: $SIGNSCENE_MODELS); see README",
@@ -68,11 +64,8 @@ def add_build_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
     )
     build.add_argument("--parser", default="offline", help="sign parser: offline, vlm, agrawal, reasonnav, none (default: offline)")
     add_prompts_argument(build)
-    build.add_argument("--stride", type=int, default=1, help="use every n-th frame (default: 1)")
-    build.add_argument("--no-keyframes", action="store_true",
-                       help="no keyframes: every frame through every backend (default: the sign detector runs on keyframes, "
-                            "when the camera has moved 0.5 m, turned 15 degrees or 1 s has passed; the boards already "
-                            "fused are tracked between them)")
+    add_config_option(build, BuildConfig, "stride")
+    add_config_option(build, KeyframeConfig, "enabled", "--no-keyframes")
     build.add_argument("--camera-convention", choices=["opencv", "opengl"], default="opencv", help="camera axes of the stored poses")
     build.add_argument("--json", action="store_true",
                        help="print the summary as one JSON object (several inputs: a list, with input, out and error)")
@@ -186,7 +179,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
     chosen = {"signs": args.signs, "structures": structures, "paths": args.paths, "depth": args.depth, "masks": args.masks}
     config = BuildConfig(
         signs=args.signs, structures=structures, paths=args.paths, depth=args.depth, masks=args.masks, stride=args.stride,
-        keyframes=KeyframeConfig(enabled=not args.no_keyframes),
+        keyframes=KeyframeConfig(enabled=args.keyframes),
         backend_options=backend_options_from(args, chosen),
     )
     if len(args.scenario) > 1:

@@ -22,6 +22,7 @@ from signscene.cli.common import (
     rosbag_options_from,
     vlm_options_from,
 )
+from signscene.cli.options import add_config_option
 from signscene.cli.view import add_rerun_argument
 
 log = logging.getLogger("signscene")
@@ -115,12 +116,12 @@ def _cmd_convert(args: argparse.Namespace) -> int:
 
 def _cmd_ground(args: argparse.Namespace) -> int:
     from signscene.map.scene import SignScene
-    from signscene.reason.factory import make_reasoner
+    from signscene.reason.factory import ReasonerConfig
     from signscene.reason.ground import ground
 
     scene = SignScene.load(args.scene)
-    reasoner = make_reasoner(args.reasoner, vlm_spec=args.vlm, vlm_options=vlm_options_from(args) if args.reasoner == "vlm" else None)
-    result = ground(scene, args.goal, reasoner, threshold=args.threshold)
+    config = ReasonerConfig(name=args.reasoner, vlm=args.vlm, vlm_options=vlm_options_from(args), threshold=args.threshold)
+    result = ground(scene, args.goal, config.create(), threshold=config.threshold)
     if args.render and result.topdown is not None:
         result.topdown.save_png(args.render)
     if args.rerun:
@@ -150,12 +151,6 @@ def _cmd_ground(args: argparse.Namespace) -> int:
     return 0
 
 
-def _reasoners() -> tuple[str, ...]:
-    from signscene.reason.factory import REASONERS
-
-    return REASONERS
-
-
 def _cmd_parse(args: argparse.Namespace) -> int:
     from signscene.signs.photo import parse_sign_image
     from signscene.signs.understand import make_parser, prompt_set_used
@@ -179,6 +174,8 @@ def _cmd_parse(args: argparse.Namespace) -> int:
 
 def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``info``, ``backends``, ``build``, ``convert``, ``ground`` and ``parse`` commands."""
+    from signscene.reason.factory import REASONERS, ReasonerConfig
+
     info = sub.add_parser(
         "info",
         help="summarise a dataset root, an environment folder, one scenario or a Record3D / TUM recording",
@@ -240,8 +237,8 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     )
     grd.add_argument("scene", help=".signscene file from `signscene build`")
     grd.add_argument("--goal", required=True, help="destination text, e.g. 'pharmacy'")
-    grd.add_argument("--reasoner", choices=_reasoners(), default="geometric", help="default: geometric (offline)")
-    grd.add_argument("--threshold", type=float, default=90.0, help="match score threshold, 0..100 (default: 90)")
+    add_config_option(grd, ReasonerConfig, "name", "--reasoner", choices=list(REASONERS))
+    add_config_option(grd, ReasonerConfig, "threshold")
     grd.add_argument("--render", default=None, help="write the rendered map to this PNG")
     grd.add_argument("--json", action="store_true", help="print one JSON object")
     add_rerun_argument(grd)

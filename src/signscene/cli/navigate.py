@@ -13,6 +13,7 @@ from signscene.cli.common import (
     progress_bar,
     vlm_options_from,
 )
+from signscene.cli.options import add_config_option
 from signscene.cli.view import add_rerun_argument
 
 _ORACLE_HELP = ("stages to take from the simulator instead of perceiving or deciding them, any of signs, paths, "
@@ -29,9 +30,11 @@ def _episode_base(args: argparse.Namespace):  # type: ignore[no-untyped-def]
 
 
 def _add_perception_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--signs", default="ocr", help="sign board detector backend (default: ocr; reading is always the parser's)")
-    p.add_argument("--paths", default="seeded", help="path segmenter backend (default: seeded)")
-    p.add_argument("--structures", default="geometric", help="structure detector backend (default: geometric)")
+    """``--signs``, ``--paths`` and ``--structures`` from :class:`~signscene.sim.nav.episode.EpisodeConfig`, and ``--oracle``."""
+    from signscene.sim.nav.episode import EpisodeConfig
+
+    for name in ("signs", "paths", "structures"):
+        add_config_option(p, EpisodeConfig, name)
     p.add_argument("--oracle", default="", metavar="STAGES", help=_ORACLE_HELP)
 
 
@@ -80,7 +83,9 @@ def _cmd_navigate_bench(args: argparse.Namespace) -> int:
 
 
 def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add the ``navigate`` and ``navigate-bench`` commands."""
+    """Add the ``navigate`` and ``navigate-bench`` commands (episode options from :class:`~signscene.sim.nav.episode.EpisodeConfig`)."""
+    from signscene.sim.nav.episode import EpisodeConfig
+
     nav = sub.add_parser(
         "navigate", help="one sign-following episode of a simulated robot in a multi-junction world",
         description="Drive a simulated robot to --goal by reading signs (active SignScene at each junction) until it "
@@ -88,10 +93,8 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
         "of the destination). Perception only unless --oracle names stages. Writes a "
         "top-down trajectory plot, the sign-centric map of each decision and the episode record to --out.",
     )
-    nav.add_argument("--goal", default=None, help="destination text (default: the world's destination)")
-    nav.add_argument("--seed", type=int, default=0, help="world and noise seed (default: 0)")
-    nav.add_argument("--env", default="mall_a", help="environment type (default: mall_a)")
-    nav.add_argument("--hops", type=int, default=3, help="signs between the start and the destination (default: 3)")
+    for name in ("goal", "seed", "env", "hops"):
+        add_config_option(nav, EpisodeConfig, name)
     nav.add_argument("--out", default="navigate-out", help="output folder (default: navigate-out)")
     nav.add_argument("--record", metavar="DIR", default=None,
                      help="also write each junction decision as a scenario DIR/E1/S<k>/ (SiGNgapore layout with a "

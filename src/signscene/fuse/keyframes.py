@@ -41,7 +41,10 @@ class KeyframeConfig:
     """When a frame gets the full perception pass.
 
     Attributes:
-        enabled: False: every frame is a keyframe (the behaviour before keyframes existed).
+        enabled: keyframes on: the sign detector runs on keyframes (when the camera has
+            moved ``min_translation_m``, turned ``min_rotation_deg`` or ``max_interval_s``
+            has passed) and the boards already fused are tracked between them; off: every
+            frame is a keyframe, through every backend (the behaviour before keyframes existed).
         min_translation_m: camera motion since the last keyframe that makes a new one.
         min_rotation_deg: camera rotation since the last keyframe that makes a new one.
         max_interval_s: a keyframe at least this often, moving or not.

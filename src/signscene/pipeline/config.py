@@ -28,14 +28,15 @@ class BuildConfig:
 
     Attributes:
         signs: sign detector name (``signscene backends`` lists them).
-        structures: structure detector name (default ``"geometric"``, the offline detector
-            of escalators, stairs, travelators and lifts from depth and edges), or None for
-            none; ``"annotations"`` (simulator truth) is an ablation that must be named.
+        structures: structure detector name (default: geometric: escalators and stairs, up
+            or down, travelators and lifts, from depth and edges, offline), or None
+            (``"none"``) for none; ``"annotations"`` is the simulator's truth, an ablation
+            that must be named and that the scene's provenance labels as oracle.
         paths: path segmenter name.
-        depth: depth estimator name, or None to fuse the sensor depth at its own resolution
-            (fastest; low-resolution depth is handled by the fusion).
-        masks: mask refiner name (e.g. ``"sam2"``) applied to the sign and structure
-            detections, or None to keep the detectors' own masks.
+        depth: depth estimator name; None (the default) fuses the sensor depth at its own
+            resolution (fastest; low-resolution depth is handled by the fusion).
+        masks: mask refiner of the sign and structure detections' boxes (e.g. ``"sam2"``);
+            None (the default) keeps the detectors' own masks.
         stride: use every n-th frame.
         keyframes: which frames get the full perception pass; the others only track the
             boards already fused (:mod:`signscene.fuse.keyframes`). On by default;
