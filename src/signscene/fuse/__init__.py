@@ -23,7 +23,8 @@ Modules: :mod:`~signscene.fuse.config` (:class:`FusionConfig`), :mod:`~signscene
 (board plane, gravity-aligned box), :mod:`~signscene.fuse.voxels` (sparse voxel hit counts),
 :mod:`~signscene.fuse.tracks` (sign and structure tracks, merging duplicates and fragments),
 :mod:`~signscene.fuse.keyframes` (:class:`KeyframeConfig`: which frames of a stream get the full
-perception pass; the others track the fused boards) and :mod:`~signscene.fuse.builder`
+perception pass; the others track the fused boards), :mod:`~signscene.fuse.predict` (the fused
+boards a frame between keyframes sees, projected from its pose) and :mod:`~signscene.fuse.builder`
 (:class:`SceneBuilder`).
 """
 

@@ -15,9 +15,10 @@ from scipy.spatial import cKDTree
 from signscene.errors import DataError
 from signscene.fuse.config import FusionConfig
 from signscene.fuse.fitting import fit_plane_ransac, oriented_box_gravity
+from signscene.fuse.predict import predict_boards
 from signscene.fuse.tracks import SignObservation, SignTrack, StructureTrack, merge_duplicate_signs, merge_structure_fragments
 from signscene.fuse.voxels import VoxelCounter, unpack_keys
-from signscene.geometry import backproject_depth, invert, project_points, transform_points, world_from_sign_frame
+from signscene.geometry import backproject_depth, transform_points, world_from_sign_frame
 from signscene.instructions import StructureClass
 from signscene.map.scene import PathVoxels, SceneSign, SceneStructure, SignScene, SignView
 from signscene.types import Detection, Frame, Intrinsics
@@ -110,64 +111,19 @@ class SceneBuilder:
         ``track_min_depth_agreement`` of the valid depth inside it lies on its plane (within
         3 % of the depth, at least 0.1 m): a person or a pillar in front of it hides it.
         Each prediction is a :class:`~signscene.types.Detection` with backend
-        ``"tracked"`` and the projected rectangle as its mask and box; pass them to
-        :meth:`add` as ``tracked_signs``.
+        ``"tracked"`` and the projected rectangle as its mask and box
+        (:func:`~signscene.fuse.predict.predict_boards`); pass them to :meth:`add` as
+        ``tracked_signs``.
         """
         cfg = self.config
         depth_m, k_depth = self._depth_for(frame, depth)
         if depth_m is None:
             return []
-        k = frame.intrinsics
-        camera_from_world = invert(frame.world_from_camera)
-        eye = frame.world_from_camera[:3, 3]
-        out = []
-        for track in self._signs:
-            if track.detected < cfg.sign_min_observations:
-                continue
-            to_eye = eye - track.center
-            distance = float(np.linalg.norm(to_eye))
-            if distance > cfg.max_depth_m or distance < 1e-6:
-                continue
-            if float(track.normal @ to_eye) / distance < np.cos(np.radians(cfg.sign_max_view_angle_deg)):
-                continue
-            sign = world_from_sign_frame(track.center, track.normal)
-            half_w, half_h = float(track.size[0]) / 2.0, float(track.size[1]) / 2.0
-            corners_w = np.array(
-                [track.center + sign[:3, 1] * sy * half_w + sign[:3, 2] * sz * half_h for sy, sz in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
-            )
-            corners_c = transform_points(camera_from_world, corners_w)
-            if (corners_c[:, 2] < 0.1).any():
-                continue
-            uv, _ = project_points(corners_c, k)
-            # The box is the rectangle's own bounds: parsing rectifies the view by fitting the
-            # board onto it, so a margin would shrink the board in its crop.
-            box = (float(uv[:, 0].min()), float(uv[:, 1].min()), float(uv[:, 0].max()), float(uv[:, 1].max()))
-            border = 3.0
-            if box[0] <= border or box[1] <= border or box[2] >= k.width - border or box[3] >= k.height - border:
-                continue
-            filled = np.zeros((k.height, k.width), dtype=np.uint8)
-            cv2.fillConvexPoly(filled, np.round(uv).astype(np.int32), 1)
-            mask = filled.astype(bool)
-            if not self._depth_agrees(mask, depth_m, k_depth, corners_c):
-                continue
-            out.append(Detection(label="sign", box_xyxy=box, score=1.0, backend="tracked", mask=mask))
-        return out
-
-    def _depth_agrees(self, mask: np.ndarray, depth: np.ndarray, k: Intrinsics, corners_c: np.ndarray) -> bool:
-        """Whether the depth inside ``mask`` (RGB resolution) lies on the plane through ``corners_c``."""
-        small = cv2.resize(mask.astype(np.uint8), (depth.shape[1], depth.shape[0]), interpolation=cv2.INTER_NEAREST).astype(bool)
-        rows, cols = np.nonzero(small & (depth > 0))
-        if len(rows) < self.config.sign_min_points:
-            return False
-        normal = np.cross(corners_c[1] - corners_c[0], corners_c[3] - corners_c[0])
-        normal = normal / np.linalg.norm(normal)
-        rays = np.stack([(cols - k.cx) / k.fx, (rows - k.cy) / k.fy, np.ones(len(rows))], axis=1)
-        along = rays @ normal
-        with np.errstate(divide="ignore", invalid="ignore"):
-            predicted = (corners_c[0] @ normal) / along  # depth (z) of the plane along each ray
-        observed = depth[rows, cols]
-        agree = np.abs(observed - predicted) <= np.maximum(0.1, 0.03 * np.abs(predicted))
-        return float(np.mean(agree & np.isfinite(predicted))) >= self.config.track_min_depth_agreement
+        return predict_boards(
+            self._signs, frame, depth_m, k_depth, min_observations=cfg.sign_min_observations, max_depth_m=cfg.max_depth_m,
+            max_view_angle_deg=cfg.sign_max_view_angle_deg, min_points=cfg.sign_min_points,
+            min_depth_agreement=cfg.track_min_depth_agreement,
+        )
 
     def _depth_for(self, frame: Frame, depth: np.ndarray | None) -> tuple[np.ndarray | None, Intrinsics]:
         if depth is not None:
