@@ -17,7 +17,8 @@ and OpenCV camera axes. Which camera axes the stored poses use is an option
 
 Modules: :mod:`~signscene.io.signgapore.layout` (file columns, camera convention, IMU and gravity
 check types), :mod:`~signscene.io.signgapore.csvfiles` (odometry, IMU and camera matrix
-readers), :mod:`~signscene.io.signgapore.reader` (:class:`Scenario`, :func:`open_scenario`) and
+readers), :mod:`~signscene.io.signgapore.reader` (:class:`Scenario`), :mod:`~signscene.io.signgapore.opening`
+(:func:`open_scenario`: validation and warnings) and
 :mod:`~signscene.io.signgapore.writer` (:class:`ScenarioWriter`).
 """
 
@@ -31,7 +32,8 @@ from signscene.io.signgapore.layout import (
     GravityCheck,
     ImuData,
 )
-from signscene.io.signgapore.reader import Scenario, open_scenario
+from signscene.io.signgapore.opening import open_scenario
+from signscene.io.signgapore.reader import Scenario
 from signscene.io.signgapore.writer import ScenarioWriter
 
 __all__ = [
