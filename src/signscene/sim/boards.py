@@ -29,24 +29,31 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from PIL import Image, ImageDraw, ImageFont
+from PIL import Image, ImageDraw
 
 from signscene.errors import ConfigError
 from signscene.instructions import Instruction, InstructionKind, meaning
 from signscene.sim.artwork import draw_sim_symbol
+from signscene.sim.board_blocks import (
+    BoardEntry,
+    PaintContext,
+    SymbolArt,
+    columns_size,
+    paint_columns,
+    paint_stack,
+    points_right,
+    stack_size,
+    wrap_name,
+)
 from signscene.sim.board_families import FAMILIES, BoardFamily, apply_case, family_font
-from signscene.sim.envs import Rgb, SymbolLayout
+from signscene.sim.envs import Rgb
 from signscene.sim.place_names import random_header_name, random_place_name
 from signscene.types import Cue
 
 __all__ = ["BoardLayoutKind", "PaintedBoard", "SymbolArt", "paint_board", "points_right",
            "random_board"]
 
-SymbolArt = Callable[[Instruction, int, Rgb], np.ndarray]
-"""``(instruction, size_px, rgb) -> (size_px, size_px, 4) uint8 RGBA`` symbol artwork."""
-
-_MARGIN, _SYMBOL, _GROUP_SYMBOL, _GAP, _EM = 0.3, 0.8, 1.25, 0.25, 0.58
-_HEADER_LINE, _HEADER_EM, _PITCH = 1.0, 0.62, 0.7
+_MARGIN, _EM, _HEADER_LINE, _HEADER_EM = 0.3, 0.58, 1.0, 0.62
 _WRAP = {"rows": 9.0, "columns": 4.5, "panels": 6.5}
 
 
@@ -86,148 +93,9 @@ class PaintedBoard:
     layout: BoardLayoutKind
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class _Entry:
-    instruction: Instruction
-    names: tuple[tuple[str, ...], ...]
-    """Each name as its drawn lines."""
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class _Ctx:
-    family: BoardFamily
-    r: float
-    font: ImageFont.FreeTypeFont
-    header_font: ImageFont.FreeTypeFont
-    art: SymbolArt
-
-
-def points_right(instr: Instruction) -> bool:
-    """Whether a symbol sends the reader rightwards (it goes right of the text "by direction")."""
-    m = meaning(instr)
-    if m.kind is InstructionKind.ARROW and m.bearing_rad is not None:
-        return -2.9 < m.bearing_rad < -0.3
-    if m.kind is InstructionKind.COMPOUND and m.first_leg_rad is not None:
-        return m.first_leg_rad < -0.3 or (m.second_leg_rad or 0.0) < -0.3
-    return False
-
-
 def _mix(a: Rgb, b: Rgb, t: float) -> Rgb:
     r, g, bl = (int(round(x * (1 - t) + y * t)) for x, y in zip(a, b, strict=True))
     return (r, g, bl)
-
-
-def _wrap(text: str, font: ImageFont.FreeTypeFont, limit_px: float) -> tuple[str, ...]:
-    """One line, or two split at the space that makes the longer line shortest."""
-    words = text.split(" ")
-    if font.getlength(text) <= limit_px or len(words) < 2:
-        return (text,)
-    splits = [(" ".join(words[:k]), " ".join(words[k:])) for k in range(1, len(words))]
-    return min(splits, key=lambda s: max(font.getlength(s[0]), font.getlength(s[1])))
-
-
-def _text_width(lines: Sequence[str], font: ImageFont.FreeTypeFont) -> float:
-    return max(float(font.getlength(line)) for line in lines)
-
-
-def _name_height(lines: Sequence[str], r: float) -> float:
-    return r * (1.0 + _PITCH * (len(lines) - 1))
-
-
-def _symbol_px(entry: _Entry, r: float) -> int:
-    return max(8, round((_GROUP_SYMBOL if len(entry.names) > 1 else _SYMBOL) * r))
-
-
-def _entry_size(entry: _Entry, ctx: _Ctx) -> tuple[float, float]:
-    text = max(_text_width(n, ctx.font) for n in entry.names)
-    height = max(sum(_name_height(n, ctx.r) for n in entry.names), _symbol_px(entry, ctx.r) + 0.2 * ctx.r)
-    return _symbol_px(entry, ctx.r) + _GAP * ctx.r + text, height
-
-
-def _paste_symbol(image: Image.Image, instr: Instruction, x: float, y: float, size: int,
-                  ctx: _Ctx) -> None:
-    """Draw a symbol with its top-left corner at (x, y)."""
-    fam = ctx.family
-    if fam.symbol_panel:
-        ImageDraw.Draw(image).rounded_rectangle((x, y, x + size - 1, y + size - 1),
-                                                radius=0.16 * size, fill=fam.ink_rgb)
-        inner = max(8, round(0.8 * size))
-        art = ctx.art(instr, inner, fam.board_rgb)
-        x, y = x + (size - inner) / 2, y + (size - inner) / 2
-    else:
-        art = ctx.art(instr, size, fam.ink_rgb)
-    sym = Image.fromarray(np.ascontiguousarray(art, dtype=np.uint8), "RGBA")
-    image.paste(sym, (round(x), round(y)), sym)
-
-
-def _draw_lines(draw: ImageDraw.ImageDraw, lines: Sequence[str], x: float, y_centre: float,
-                anchor: str, ctx: _Ctx) -> None:
-    for k, line in enumerate(lines):
-        y = y_centre + (k - (len(lines) - 1) / 2) * _PITCH * ctx.r
-        draw.text((x, y), line, font=ctx.font, fill=ctx.family.ink_rgb, anchor=anchor)
-
-
-def _paint_stack(image: Image.Image, entries: Sequence[_Entry], x0: float, y0: float,
-                 width: float, ctx: _Ctx, *, grouped: bool) -> None:
-    """Entries top to bottom in the strip [x0, x0 + width], from y0."""
-    draw = ImageDraw.Draw(image)
-    r, fam = ctx.r, ctx.family
-    y = y0
-    for k, entry in enumerate(entries):
-        _, height = _entry_size(entry, ctx)
-        size = _symbol_px(entry, r)
-        right = fam.symbol_side is SymbolLayout.RIGHT or (
-            fam.symbol_side is SymbolLayout.BY_DIRECTION and points_right(entry.instruction))
-        sym_x = x0 + width - size if right else x0
-        _paste_symbol(image, entry.instruction, sym_x, y + (height - size) / 2, size, ctx)
-        if right and fam.symbol_side is SymbolLayout.BY_DIRECTION:
-            anchor, text_x = "rm", sym_x - _GAP * r
-        else:
-            anchor, text_x = "lm", x0 if right else x0 + size + _GAP * r
-        names_h = sum(_name_height(n, r) for n in entry.names)
-        ny = y + (height - names_h) / 2
-        for lines in entry.names:
-            h = _name_height(lines, r)
-            _draw_lines(draw, lines, text_x, ny + h / 2, anchor, ctx)
-            ny += h
-        y += height
-        if k < len(entries) - 1 and (grouped or fam.rules):
-            draw.line((x0, y, x0 + width, y), fill=fam.rule_rgb, width=max(1, round(0.04 * r)))
-
-
-def _stack_size(entries: Sequence[_Entry], ctx: _Ctx) -> tuple[float, float]:
-    sizes = [_entry_size(e, ctx) for e in entries]
-    return max(w for w, _ in sizes), sum(h for _, h in sizes)
-
-
-def _columns_size(entries: Sequence[_Entry], ctx: _Ctx) -> tuple[list[float], float]:
-    r = ctx.r
-    widths = [max(_GROUP_SYMBOL * r, max(_text_width(n, ctx.font) for n in e.names)) for e in entries]
-    height = _GROUP_SYMBOL * r + 0.25 * r + max(
-        sum(_name_height(n, r) for n in e.names) for e in entries)
-    return widths, height
-
-
-def _paint_columns(image: Image.Image, entries: Sequence[_Entry], x0: float, y0: float,
-                   ctx: _Ctx) -> None:
-    draw = ImageDraw.Draw(image)
-    r, fam = ctx.r, ctx.family
-    widths, height = _columns_size(entries, ctx)
-    size = round(_GROUP_SYMBOL * r)
-    x = x0
-    for k, (entry, w) in enumerate(zip(entries, widths, strict=True)):
-        _paste_symbol(image, entry.instruction, x + (w - size) / 2, y0, size, ctx)
-        ny = y0 + size + 0.25 * r
-        for lines in entry.names:
-            h = _name_height(lines, r)
-            _draw_lines(draw, lines, x + w / 2, ny + h / 2, "mm", ctx)
-            ny += h
-        x += w
-        if k < len(entries) - 1:
-            if fam.rules:
-                draw.line((x + 0.4 * r, y0, x + 0.4 * r, y0 + height), fill=fam.rule_rgb,
-                          width=max(1, round(0.04 * r)))
-            x += 0.8 * r
 
 
 def paint_board(
@@ -280,30 +148,30 @@ def paint_board(
                                    pictogram=family.pictogram_style)
 
     r = float(row_px)
-    ctx = _Ctx(family=family, r=r, font=family_font(family, round(_EM * r)),
+    ctx = PaintContext(family=family, r=r, font=family_font(family, round(_EM * r)),
                header_font=family_font(family, round(_HEADER_EM * r)), art=symbol_art)
     limit = _WRAP.get(layout.value, _WRAP["rows"]) * r
     heads = [clean(h) for h in header]
-    entries = [_Entry(instruction=Instruction(i),
-                      names=tuple(_wrap(clean(n), ctx.font, limit) for n in names))
+    entries = [BoardEntry(instruction=Instruction(i),
+                      names=tuple(wrap_name(clean(n), ctx.font, limit) for n in names))
                for i, names in groups]
     if layout not in (BoardLayoutKind.GROUPED, BoardLayoutKind.COLUMNS):
-        entries = [_Entry(instruction=e.instruction, names=(n,)) for e in entries for n in e.names]
+        entries = [BoardEntry(instruction=e.instruction, names=(n,)) for e in entries for n in e.names]
     cues = [Cue(location=h, instruction=Instruction.LOCATIONAL) for h in heads]
     cues += [Cue(location=" ".join(n), instruction=e.instruction) for e in entries for n in e.names]
 
     margin = _MARGIN * r
     if layout is BoardLayoutKind.COLUMNS:
-        widths, body_h = _columns_size(entries, ctx)
+        widths, body_h = columns_size(entries, ctx)
         body_w = sum(widths) + 0.8 * r * (len(widths) - 1)
     elif layout is BoardLayoutKind.PANELS:
         split = math.ceil(len(entries) / 2)
         halves = [entries[:split], entries[split:]] if len(entries) > 1 else [entries]
-        sizes = [_stack_size(h, ctx) for h in halves]
+        sizes = [stack_size(h, ctx) for h in halves]
         body_w = sum(w for w, _ in sizes) + 1.2 * r * (len(sizes) - 1)
         body_h = max(h for _, h in sizes)
     else:
-        body_w, body_h = _stack_size(entries, ctx)
+        body_w, body_h = stack_size(entries, ctx)
     head_w = max((float(ctx.header_font.getlength(h)) for h in heads), default=0.0)
     band_h = (_HEADER_LINE * len(heads) + 2 * _MARGIN) * r if heads else 0.0
     w_px = math.ceil(2 * margin + max(body_w, head_w))
@@ -318,11 +186,11 @@ def paint_board(
                       anchor="lm")
     top = band_h + margin
     if layout is BoardLayoutKind.COLUMNS:
-        _paint_columns(image, entries, margin, top, ctx)
+        paint_columns(image, entries, margin, top, ctx)
     elif layout is BoardLayoutKind.PANELS:
         x = margin
         for k, (half, (w, _)) in enumerate(zip(halves, sizes, strict=True)):
-            _paint_stack(image, half, x, top, w, ctx, grouped=False)
+            paint_stack(image, half, x, top, w, ctx, grouped=False)
             x += w
             if k < len(halves) - 1:
                 draw.line((x + 0.6 * r, top, x + 0.6 * r, top + body_h),
@@ -330,7 +198,7 @@ def paint_board(
                           width=max(2, round(0.06 * r)))
                 x += 1.2 * r
     else:
-        _paint_stack(image, entries, margin, top, body_w, ctx,
+        paint_stack(image, entries, margin, top, body_w, ctx,
                      grouped=layout is BoardLayoutKind.GROUPED)
     return PaintedBoard(image=np.asarray(image, dtype=np.uint8).copy(), cues=tuple(cues),
                         family=family.name, layout=layout)
