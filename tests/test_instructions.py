@@ -99,8 +99,9 @@ def test_smoke_instruction_is_a_plain_string() -> None:
     assert meaning("left") is meaning(Instruction.LEFT)
 
 
-def test_smoke_doctests() -> None:
-    result = doctest.testmod(instructions_module, optionflags=doctest.ELLIPSIS)
+@pytest.mark.parametrize("module", [instructions_module, instructions_module.vocabulary, instructions_module.labels])
+def test_smoke_doctests(module: object) -> None:
+    result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0
     assert result.failed == 0
 
