@@ -26,7 +26,11 @@ from signscene.signs.outline import closed_mask, filled, fit_quad, quad_error, q
 
 __all__ = ["BoardCrop", "BoardFind", "find_board"]
 
-_ANALYSIS_MAX_SIDE = 960
+_ANALYSIS_MAX_SIDE = 640
+"""The photo is analysed (text lines, board regions) shrunk to this long side: the text
+detector's own working size. At 960 the regions' connected components cost a sixth of a
+parse and found no more boards (dev photos, ``benchmarks/parse.py --photo-families dev``);
+the frontal view is warped from the full-resolution photo either way."""
 _WHOLE_IMAGE = 0.7
 """A board covering more than this share of the image is taken to be the whole image."""
 _COLOUR_TOLERANCE = 24.0
