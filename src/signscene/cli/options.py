@@ -20,7 +20,7 @@ import dataclasses
 import re
 import types
 import typing
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from functools import cache
 from typing import Any
 
@@ -39,7 +39,7 @@ def _plain(text: str) -> str:
 
 
 @cache
-def config_help(cls: type) -> dict[str, str]:
+def config_help(cls: type) -> Mapping[str, str]:
     """The ``Attributes:`` section of ``cls``'s docstring: field name to its text on one line.
 
     >>> from signscene.pipeline.config import BuildConfig
@@ -68,7 +68,7 @@ def config_help(cls: type) -> dict[str, str]:
             out[name] = head.group(2)
         elif name is not None:
             out[name] = f"{out[name]} {stripped}".strip()
-    return {k: _plain(v) for k, v in out.items()}
+    return types.MappingProxyType({k: _plain(v) for k, v in out.items()})
 
 
 def config_default(cls: type, name: str) -> Any:
