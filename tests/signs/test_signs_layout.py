@@ -85,3 +85,37 @@ def test_flat_row_is_reported(classifier: SymbolClassifier) -> None:
     layout = analyse_layout(np.full((40, 80, 3), 128, np.uint8), [(5.0, 10.0, 70.0, 30.0)], classifier)
     assert layout.entries == ()
     assert layout.failures and "contrast" in layout.failures[0]
+
+
+def _with_pictogram(b, k: int, ink: tuple, board: tuple, *, unknown: bool) -> np.ndarray:  # noqa: ANN001
+    """Board ``b`` with row ``k``'s arrow replaced by a disc a row tall holding a bed (a
+    pictogram outside the dictionary), or by nothing."""
+    from PIL import Image, ImageDraw
+
+    image = Image.fromarray(b.image)
+    draw = ImageDraw.Draw(image)
+    x0, y0, x1, y1 = b.symbol_boxes[k]
+    cx, cy, r = (x0 + x1) / 2, (y0 + y1) / 2, 0.62 * (y1 - y0)
+    draw.rectangle((x0 - 2, y0 - 2, x1 + 2, y1 + 2), fill=board)
+    if unknown:
+        draw.ellipse((cx - r, cy - r, cx + r, cy + r), fill=ink)
+        s = r / 50.0  # the bed, drawn on a 100-unit square around the centre
+        for bx0, by0, bx1, by1 in ((-30, 0, 30, 10), (-30, -20, -24, 22), (-20, -14, -8, -2), (-6, -10, 30, 0)):
+            draw.rectangle((cx + bx0 * s, cy + by0 * s, cx + bx1 * s, cy + by1 * s), fill=board)
+    return np.asarray(image, dtype=np.uint8).copy()
+
+
+def test_a_line_beside_a_pictogram_it_cannot_name_is_not_a_header(classifier: SymbolClassifier) -> None:
+    """A line above every line with a symbol is a "you are here" line, unless a symbol it
+    cannot name stands beside it: then its symbol is unknown and it is reported."""
+    rows = [("Accessible Toilet", Instruction.LEFT), ("Discharge Pharmacy", Instruction.LEFT), ("Specialist Clinic B", Instruction.RIGHT)]
+    board, ink = (236, 236, 232), (30, 30, 34)
+    b = draw_board(rows, board=board, ink=ink)
+    unknown = analyse_layout(_with_pictogram(b, 0, ink, board, unknown=True), b.text_boxes, classifier)
+    blank = analyse_layout(_with_pictogram(b, 0, ink, board, unknown=False), b.text_boxes, classifier)
+    for layout in (unknown, blank):
+        first = min((e for e in layout.entries if e.text_box is not None), key=lambda e: e.text_box[1])
+        assert first.symbol is None
+        rest = sorted((e for e in layout.entries if e is not first and e.text_box is not None), key=lambda e: e.text_box[1])
+        assert [level_blind(e.symbol.instruction) for e in rest] == [Instruction.LEFT, Instruction.RIGHT]
+        assert first.header is (layout is blank), first

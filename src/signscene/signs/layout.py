@@ -51,7 +51,7 @@ from signscene.signs.rows import (
     split_segments,
     union,
 )
-from signscene.signs.sharing import Draft, RuleFinder, Tall, distinct, overlap, share_symbols
+from signscene.signs.sharing import Draft, RuleFinder, Tall, beside, distinct, overlap, share_symbols
 
 __all__ = ["LayoutEntry", "SignLayout", "analyse_layout"]
 
@@ -80,6 +80,10 @@ def rule_threshold(contrast: float) -> float:
     return max(_RULE_DIFF, _RULE_SHARE * contrast)
 _PART = 0.25
 """Pieces of a multi-part symbol are at least this many text heights, and this close."""
+_UNNAMED_PIECES, _UNNAMED_ASPECT = 3, 0.6
+"""Ink the classifier cannot name is a symbol all the same (a pictogram it does not know,
+one too blurred to read) when it is in at most three pieces and about as wide as tall; a
+line beside such ink is not a "you are here" line but one whose symbol is unknown."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -138,9 +142,12 @@ def _ink_mask(lab: np.ndarray, board: np.ndarray, ink: np.ndarray) -> np.ndarray
     return ((lab - board) @ (axis / contrast)) > 0.5 * contrast
 
 
-def _tall_symbols(mask: np.ndarray, lines: Sequence[Box], h: float, classifier: SymbolClassifier, min_score: float) -> list[Tall]:
+def _tall_symbols(
+    mask: np.ndarray, lines: Sequence[Box], h: float, classifier: SymbolClassifier, min_score: float
+) -> tuple[list[Tall], list[Box]]:
     """Symbols taller than a text line, outside the lines: ink components (or close groups
-    of them, for a pictogram drawn in pieces) that the classifier names."""
+    of them, for a pictogram drawn in pieces) that the classifier names; and the boxes of
+    those of a symbol's size and shape, at least a line tall, that it cannot name."""
     count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
     height, width = mask.shape
     pieces: list[tuple[int, Box]] = []
@@ -161,6 +168,7 @@ def _tall_symbols(mask: np.ndarray, lines: Sequence[Box], h: float, classifier: 
         else:
             home.append(piece)
     out: list[Tall] = []
+    unnamed: list[Box] = []
     for group in groups:
         x0 = min(p[1][0] for p in group)
         y0 = min(p[1][1] for p in group)
@@ -181,7 +189,9 @@ def _tall_symbols(mask: np.ndarray, lines: Sequence[Box], h: float, classifier: 
         match = classifier.classify_pieces(shape, len(group))
         if match is not None and match.score >= (max(min_score, _SMALL_SCORE) if small else min_score):
             out.append(Tall(box=(x0, y0, x1, y1), match=match))
-    return out
+        elif not small and len(group) <= _UNNAMED_PIECES and short_side >= _UNNAMED_ASPECT * long_side:
+            unnamed.append((x0, y0, x1, y1))
+    return out, unnamed
 
 
 def _level_with(y: float, line: Box) -> bool:
@@ -335,7 +345,7 @@ def analyse_layout(
     rules = RuleFinder(lab=lab, threshold=rule_threshold(contrast))
     # Only wide boxes are text lines for sure; a narrow one may be a symbol the detector took for a word.
     wide = [b for b in boxes if b[2] - b[0] >= 1.5 * (b[3] - b[1])]
-    tall = _tall_symbols(mask, wide, typical_h, classifier, min_symbol_score) if mask is not None else []
+    tall, unnamed = _tall_symbols(mask, wide, typical_h, classifier, min_symbol_score) if mask is not None else ([], [])
     rows: list[Row] = []
     for members in rows_of(boxes):
         row = analyse_row(lab, [boxes[i] for i in members], typical_h, classifier, min_symbol_score, exclude=[t.box for t in tall])
@@ -357,7 +367,7 @@ def analyse_layout(
             drafts.append(Draft(row=k, text_box=text_box, symbol=seg.symbol, symbol_box=symbol_box, board=row.board))
     drafts = distinct(drafts)
     share_symbols(drafts, tall, mask, rules, typical_h, _typical_pitch(rows) or 1.5 * typical_h)
-    _mark_headers(drafts, rows)
+    _mark_headers(drafts, rows, [Tall(box=b, match=None) for b in unnamed], typical_h)
     entries = tuple(
         LayoutEntry(row=d.row, text_box=d.text_box, symbol=d.symbol, symbol_box=d.symbol_box, header=d.header,
                     shared=not d.own, follows=d.follows, pitch=d.pitch)
@@ -366,8 +376,10 @@ def analyse_layout(
     return SignLayout(entries=entries, rows=len(rows), failures=tuple(failures))
 
 
-def _mark_headers(drafts: list[Draft], rows: Sequence[Row]) -> None:
-    """Lines without a symbol above every line with one, or on a band of another colour."""
+def _mark_headers(drafts: list[Draft], rows: Sequence[Row], unnamed: list[Tall], h: float) -> None:
+    """Lines without a symbol above every line with one, or on a band of another colour;
+    never a line with a symbol beside it that the classifier could not name (``unnamed``):
+    that line's symbol is unknown, and it is reported, not read as "you are here"."""
     with_symbol = [d for d in drafts if d.symbol is not None]
     boards = [d.board for d in with_symbol] or [r.board for r in rows]
     main = np.median(np.stack(boards), axis=0) if boards else None
@@ -378,4 +390,6 @@ def _mark_headers(drafts: list[Draft], rows: Sequence[Row]) -> None:
         other_band = main is not None and float(np.linalg.norm(d.board - main)) > OTHER_BAND
         # With no symbol found at all, only a band of its own makes a line a header: the
         # board's symbols may all have been missed, and reporting beats guessing.
+        if unnamed and beside(d, unnamed, [o for o in drafts if o is not d and o.row == d.row], h, max_gap=1.5) is not None:
+            continue
         d.header = other_band or (top is not None and d.row < top)

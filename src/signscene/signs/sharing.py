@@ -48,8 +48,11 @@ class Draft:
 
 @dataclass(frozen=True, slots=True)
 class Tall:
+    """A symbol found on the whole board: its box, and the classifier's name for it (None
+    only for ink of a symbol's size and shape that it could not name)."""
+
     box: Box
-    match: SymbolMatch
+    match: SymbolMatch | None
 
 
 def overlap(a: Box, b: Box) -> float:
