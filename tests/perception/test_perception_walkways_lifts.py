@@ -215,3 +215,15 @@ def test_far_flight_is_stairs_by_its_image() -> None:
     # The same flight in one flat grey: the image says nothing, the depth cannot tell stairs
     # from an escalator that far, and no class is guessed.
     assert _labels(_frame(_far_flight(shaded=False), _pose(5.0))) == []
+
+
+def test_a_wall_narrower_than_a_door_has_no_doors() -> None:
+    """A wall whose points span less than a door (seen edge-on: the robot's navigation once
+    crashed on one in OpenCV's remap with an empty map) is skipped, not read."""
+    from signscene.perception.lift_doors import _Wall
+
+    frame = _frame(_wall(_painted([0.3])), _pose(0.0))
+    gray = np.full((480, 640), 128, np.uint8)
+    for width_m in (0.0, 0.005, 0.5):
+        wall = _Wall(normal=np.array([-1.0, 0.0]), along=np.array([0.0, 1.0]), offset=-6.0, s_range=(0.3, 0.3 + width_m))
+        assert LiftDoorFinder()._doors(frame, gray, wall, 0.0) == []

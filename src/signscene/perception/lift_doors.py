@@ -214,9 +214,9 @@ class LiftDoorFinder:
 
     def _doors(self, frame: Frame, gray: np.ndarray, wall: _Wall, floor_m: float) -> list[LiftDoor]:
         c = self.cell_m
+        if (wall.s_range[1] - wall.s_range[0]) / c < int(self.door_width_m[0] / c) + 4:
+            return []  # narrower than a door (a wall seen edge-on, a pillar): no facade to read
         image, valid, s = self._facade(frame, gray, wall, floor_m)
-        if image.shape[1] < int(self.door_width_m[0] / c) + 4:
-            return []
         vertical = _edges(image, valid, self.edge_contrast)  # across columns: vertical edges and lines
         horizontal = _edges(image.T, valid.T, self.edge_contrast).T
         # A slightly misfitted plane shifts an edge by a pixel.
