@@ -73,6 +73,30 @@ def test_console_script_runs() -> None:
     assert out.stdout.startswith("signscene ")
 
 
+_HEAVY = ("signscene.pipeline", "signscene.fuse", "signscene.build", "signscene.bench.config", "signscene.reason",
+          "signscene.sim", "signscene.vlm", "scipy", "cv2")
+"""What the config classes behind some commands' flags import: only those commands should pay for it."""
+
+
+def _heavy_modules_after(code: str) -> list[str]:
+    """The modules of :data:`_HEAVY` that ``code`` imports, run in a fresh interpreter."""
+    script = f"import contextlib, sys\nwith contextlib.suppress(SystemExit):\n    {code}\nprint(*sys.modules, file=sys.stderr)"
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    return sorted(m for m in out.stderr.split() if any(m == h or m.startswith(h + ".") for h in _HEAVY))
+
+
+def test_top_level_help_imports_no_command_config() -> None:
+    assert _heavy_modules_after("from signscene.cli import build_parser; build_parser()") == []
+    assert _heavy_modules_after("from signscene.cli import main; main(['--help'])") == []
+
+
+def test_a_command_imports_its_own_configs_only() -> None:
+    parse = "from signscene.cli import build_parser; build_parser().parse_args"
+    assert _heavy_modules_after(parse + "(['info', 'data'])") == []
+    bench = _heavy_modules_after(parse + "(['bench', 'data', '--out', 'runs'])")
+    assert "signscene.bench.config" in bench  # its flags were added when it was parsed
+
+
 @pytest.fixture(scope="module")
 def sim_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("cli") / "sim"

@@ -34,7 +34,7 @@ class _Toy:
 
 
 def _derived() -> dict[tuple[str, str], argparse.Action]:
-    parser = build_parser()
+    parser = build_parser(lazy=False)
     commands = next(a for a in parser._actions if a.dest == "command")
     return {
         (command, action.option_strings[0]): action

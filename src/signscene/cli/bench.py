@@ -18,6 +18,7 @@ from signscene.cli.common import (
     progress_bar,
     vlm_options_from,
 )
+from signscene.cli.lazy import LazySubcommands
 from signscene.cli.options import add_config_option
 
 
@@ -165,23 +166,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add the ``sim``, ``bench``, ``compare`` and ``demo`` commands (``bench``'s options from :class:`BenchConfig`)."""
-    from signscene.bench.config import BenchConfig
-    from signscene.fuse.keyframes import KeyframeConfig
-    from signscene.pipeline.config import BuildConfig
-    from signscene.reason.factory import REASONERS, ReasonerConfig
-
-    sim = sub.add_parser(
-        "sim",
-        help="simulate a dataset in the SiGNgapore layout (worlds, signs, frames, queries, tasks)",
-        description=(
-            "Generate procedural sign-navigation worlds of the paper's nine environment types, record a hand-held "
-            "RGB-D trajectory around each junction's sign, and write scenarios with queries, simulator ground truth "
-            "(annotations/) and task graphs. Same seed, same bytes."
-        ),
-        epilog="Example: signscene sim --out data/sim --envs 9 --scenarios-per-env 4  (the benchmark size, ~5 min)",
-    )
+def _add_sim_arguments(sim: argparse.ArgumentParser) -> None:
     sim.add_argument("--out", required=True, help="dataset root to write")
     sim.add_argument("--seed", type=int, default=0, help="master seed (default: 0)")
     sim.add_argument("--envs", type=int, default=9, help="number of environment types, in table 1 order (default: 9)")
@@ -200,20 +185,13 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
              "(more of each); `signscene info DATASET --json` measures it")
     sim.set_defaults(func=_cmd_sim)
 
-    bench = sub.add_parser(
-        "bench",
-        help="run the paper's benchmark (grounding queries, parsing, tasks) on a dataset",
-        description=(
-            "For every scenario and destination: build the SignScene, match, render, reason and choose one of the "
-            "query's options; also parse success (table 2) and the task graphs. Writes queries.jsonl and tasks.jsonl "
-            "as it goes, summary.json and report.md at the end, with accuracy per instruction kind and the chance "
-            "level. By default perception reads no simulator truth; --oracle swaps it in per stage, labelled."
-        ),
-        epilog=(
-            "Example: signscene bench data/sim --out runs/signscene --jobs 2; signscene bench data/sim --out runs/oracle "
-            "--oracle structures; signscene bench data/sim --out runs/random --method random; then signscene compare runs/*"
-        ),
-    )
+
+def _add_bench_arguments(bench: argparse.ArgumentParser) -> None:
+    from signscene.bench.config import BenchConfig
+    from signscene.fuse.keyframes import KeyframeConfig
+    from signscene.pipeline.config import BuildConfig
+    from signscene.reason.factory import REASONERS, ReasonerConfig
+
     bench.add_argument("dataset", help="dataset root (SiGNgapore layout)")
     bench.add_argument("--out", required=True, help="output folder")
     add_config_option(bench, BenchConfig, "method", choices=list(METHOD_LABELS),
@@ -249,19 +227,61 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     add_vlm_arguments(bench)
     bench.set_defaults(func=_cmd_bench)
 
-    cmp_ = sub.add_parser(
+
+def _add_compare_arguments(cmp_: argparse.ArgumentParser) -> None:
+    cmp_.add_argument("runs", nargs="+", help="benchmark output folders")
+    cmp_.add_argument("--json", action="store_true")
+    cmp_.set_defaults(func=_cmd_compare)
+
+
+def _add_demo_arguments(demo: argparse.ArgumentParser) -> None:
+    demo.add_argument("--out", default="demo-out", help="output folder (default: demo-out)")
+    demo.add_argument("--seed", type=int, default=0, help="simulation seed (default: 0)")
+    demo.add_argument("--jobs", type=int, default=max(1, min(2, os.cpu_count() or 1)), help="parallel processes (default: 2)")
+    demo.set_defaults(func=_cmd_demo)
+
+
+def add_parsers(sub: LazySubcommands) -> None:
+    """Add the ``sim``, ``bench``, ``compare`` and ``demo`` commands (``bench``'s options from :class:`BenchConfig`)."""
+    sub.add_parser(
+        "sim",
+        help="simulate a dataset in the SiGNgapore layout (worlds, signs, frames, queries, tasks)",
+        description=(
+            "Generate procedural sign-navigation worlds of the paper's nine environment types, record a hand-held "
+            "RGB-D trajectory around each junction's sign, and write scenarios with queries, simulator ground truth "
+            "(annotations/) and task graphs. Same seed, same bytes."
+        ),
+        epilog="Example: signscene sim --out data/sim --envs 9 --scenarios-per-env 4  (the benchmark size, ~5 min)",
+        arguments=_add_sim_arguments,
+    )
+
+    sub.add_parser(
+        "bench",
+        help="run the paper's benchmark (grounding queries, parsing, tasks) on a dataset",
+        description=(
+            "For every scenario and destination: build the SignScene, match, render, reason and choose one of the "
+            "query's options; also parse success (table 2) and the task graphs. Writes queries.jsonl and tasks.jsonl "
+            "as it goes, summary.json and report.md at the end, with accuracy per instruction kind and the chance "
+            "level. By default perception reads no simulator truth; --oracle swaps it in per stage, labelled."
+        ),
+        epilog=(
+            "Example: signscene bench data/sim --out runs/signscene --jobs 2; signscene bench data/sim --out runs/oracle "
+            "--oracle structures; signscene bench data/sim --out runs/random --method random; then signscene compare runs/*"
+        ),
+        arguments=_add_bench_arguments,
+    )
+
+    sub.add_parser(
         "compare", help="compare benchmark runs side by side with chance and the paired difference",
         description=(
             "Print methods side by side, each with its chance level and its row kind: perception (no simulator truth), "
             "oracle (the stages in +oracle(...) used simulator truth) or chance (--method random); differences are "
             "paired per query against the first run (McNemar)."
         ),
+        arguments=_add_compare_arguments,
     )
-    cmp_.add_argument("runs", nargs="+", help="benchmark output folders")
-    cmp_.add_argument("--json", action="store_true")
-    cmp_.set_defaults(func=_cmd_compare)
 
-    demo = sub.add_parser(
+    sub.add_parser(
         "demo",
         help="simulate a small dataset and run the whole offline pipeline on it (about 2 minutes)",
         description=(
@@ -269,8 +289,5 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
             "pipeline and the benchmark on them: no weights, no API key, no simulator truth (structures come from the "
             "offline geometric detector). Writes summary.json, report.md, the maps and the built scenes to --out."
         ),
+        arguments=_add_demo_arguments,
     )
-    demo.add_argument("--out", default="demo-out", help="output folder (default: demo-out)")
-    demo.add_argument("--seed", type=int, default=0, help="simulation seed (default: 0)")
-    demo.add_argument("--jobs", type=int, default=max(1, min(2, os.cpu_count() or 1)), help="parallel processes (default: 2)")
-    demo.set_defaults(func=_cmd_demo)

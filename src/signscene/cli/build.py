@@ -22,6 +22,7 @@ from signscene.cli.common import (
     rosbag_options_from,
     vlm_options_from,
 )
+from signscene.cli.lazy import LazySubcommands
 from signscene.cli.options import add_config_option
 from signscene.cli.view import add_rerun_argument
 
@@ -31,12 +32,9 @@ if TYPE_CHECKING:
 __all__ = ["add_build_parser"]
 
 
-def add_build_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def add_build_parser(sub: LazySubcommands) -> None:
     """Register ``build`` on the ``signscene`` subcommands (backend and frame options from :class:`BuildConfig`)."""
-    from signscene.fuse.keyframes import KeyframeConfig
-    from signscene.pipeline.config import BuildConfig
-
-    build = sub.add_parser(
+    sub.add_parser(
         "build",
         help="build a SignScene (.signscene) from a scenario",
         description=(
@@ -45,7 +43,14 @@ def add_build_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
         ),
         epilog="Examples: signscene build data/E1/S1 --out s1.signscene --json;  signscene build data/E*/S* --out scenes "
                "--jobs 4 --executor ray:auto",
+        arguments=_add_build_arguments,
     )
+
+
+def _add_build_arguments(build: argparse.ArgumentParser) -> None:
+    from signscene.fuse.keyframes import KeyframeConfig
+    from signscene.pipeline.config import BuildConfig
+
     build.add_argument("scenario", nargs="+",
                        help="scenario folder (SiGNgapore layout), ROS 1 .bag file, rosbag2 folder, Record3D .r3d file (or "
                             "its unzipped folder) or TUM RGB-D folder; several: one task each on --executor")

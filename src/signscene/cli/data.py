@@ -22,6 +22,7 @@ from signscene.cli.common import (
     rosbag_options_from,
     vlm_options_from,
 )
+from signscene.cli.lazy import LazySubcommands
 from signscene.cli.options import add_config_option
 from signscene.cli.view import add_rerun_argument
 
@@ -172,21 +173,7 @@ def _cmd_parse(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add the ``info``, ``backends``, ``build``, ``convert``, ``ground`` and ``parse`` commands."""
-    from signscene.reason.factory import REASONERS, ReasonerConfig
-
-    info = sub.add_parser(
-        "info",
-        help="summarise a dataset root, an environment folder, one scenario or a Record3D / TUM recording",
-        description=(
-            "Summarise a dataset in the SiGNgapore layout without loading frames: environments, scenarios, "
-            "tasks, frame counts, RGB and depth resolution, duration, trajectory length and queries. A Record3D "
-            ".r3d file (or its unzipped folder) or a TUM RGB-D folder is summarised as one scenario."
-        ),
-        epilog="Examples: signscene info data/signgapore --json | signscene info walk.r3d | "
-               "signscene info rgbd_dataset_freiburg1_desk --intrinsics 517.3,516.5,318.6,255.3",
-    )
+def _add_info_arguments(info: argparse.ArgumentParser) -> None:
     info.add_argument("path", help="dataset root, E<env> folder, S<n> scenario folder, .r3d file or folder, or TUM folder")
     info.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     info.add_argument(
@@ -198,27 +185,13 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     add_recording_arguments(info)
     info.set_defaults(func=_cmd_info)
 
-    backends = sub.add_parser(
-        "backends",
-        help="list perception backends and whether each is available here",
-        description="List every perception backend (signs, structures, paths, depth) with its availability.",
-    )
+
+def _add_backends_arguments(backends: argparse.ArgumentParser) -> None:
     backends.add_argument("--json", action="store_true", help="print JSON")
     backends.set_defaults(func=_cmd_backends)
 
-    add_build_parser(sub)
 
-    convert = sub.add_parser(
-        "convert",
-        help="convert a ROS 1 / ROS 2 bag, a Record3D file or a TUM RGB-D folder into a scenario folder (SiGNgapore layout)",
-        description=(
-            "Pair each rgb image with the nearest depth and the pose at its stamp (bags: odometry or tf; TUM: the "
-            "trajectory, interpolated; Record3D: its own per-frame poses), and write images/, depth/ (mm), "
-            "odometry.csv and camera_matrix.csv, so a recording can go through `info` and `bench`."
-        ),
-        epilog="Examples: signscene convert run.bag --out data/E1/S1 --rgb-topic /camera/color/image_raw | "
-               "signscene convert walk.r3d --out data/E1/S2 | signscene convert fr1_desk --out data/E1/S3 --up z",
-    )
+def _add_convert_arguments(convert: argparse.ArgumentParser) -> None:
     convert.add_argument("bag", metavar="INPUT",
                          help="a .bag file (ROS 1), a rosbag2 folder with metadata.yaml, a .r3d file or folder, or a TUM folder")
     convert.add_argument("--out", required=True, help="new scenario folder, e.g. data/E1/S1")
@@ -226,15 +199,10 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     add_recording_arguments(convert)
     convert.set_defaults(func=_cmd_convert)
 
-    grd = sub.add_parser(
-        "ground",
-        help="ground a goal in a SignScene: matched sign, instruction, answer, 3D subgoal",
-        description=(
-            "Match the goal against the signs' locations (fuzzy, WRatio >= threshold), render the sign-centric map "
-            "around the matched sign, choose a frontier letter or structure, and print the 3D subgoal."
-        ),
-        epilog='Example: signscene ground s1.signscene --goal "pharmacy" --render map.png',
-    )
+
+def _add_ground_arguments(grd: argparse.ArgumentParser) -> None:
+    from signscene.reason.factory import REASONERS, ReasonerConfig
+
     grd.add_argument("scene", help=".signscene file from `signscene build`")
     grd.add_argument("--goal", required=True, help="destination text, e.g. 'pharmacy'")
     add_config_option(grd, ReasonerConfig, "name", "--reasoner", choices=list(REASONERS))
@@ -245,7 +213,66 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     add_vlm_arguments(grd)
     grd.set_defaults(func=_cmd_ground)
 
-    prs = sub.add_parser(
+
+def _add_parse_arguments(prs: argparse.ArgumentParser) -> None:
+    prs.add_argument("image", help="image file (PNG or JPEG)")
+    prs.add_argument("--parser", default="offline", help="offline, vlm, agrawal, reasonnav (default: offline)")
+    add_prompts_argument(prs)
+    prs.add_argument("--crop", action="store_true", help="the image is already a frontal crop of the board")
+    prs.add_argument("--json", action="store_true", help='print {"cues": [...], "failures": [...]}')
+    add_vlm_arguments(prs)
+    prs.set_defaults(func=_cmd_parse)
+
+
+def add_parsers(sub: LazySubcommands) -> None:
+    """Add the ``info``, ``backends``, ``build``, ``convert``, ``ground`` and ``parse`` commands."""
+    sub.add_parser(
+        "info",
+        help="summarise a dataset root, an environment folder, one scenario or a Record3D / TUM recording",
+        description=(
+            "Summarise a dataset in the SiGNgapore layout without loading frames: environments, scenarios, "
+            "tasks, frame counts, RGB and depth resolution, duration, trajectory length and queries. A Record3D "
+            ".r3d file (or its unzipped folder) or a TUM RGB-D folder is summarised as one scenario."
+        ),
+        epilog="Examples: signscene info data/signgapore --json | signscene info walk.r3d | "
+               "signscene info rgbd_dataset_freiburg1_desk --intrinsics 517.3,516.5,318.6,255.3",
+        arguments=_add_info_arguments,
+    )
+
+    sub.add_parser(
+        "backends",
+        help="list perception backends and whether each is available here",
+        description="List every perception backend (signs, structures, paths, depth) with its availability.",
+        arguments=_add_backends_arguments,
+    )
+
+    add_build_parser(sub)
+
+    sub.add_parser(
+        "convert",
+        help="convert a ROS 1 / ROS 2 bag, a Record3D file or a TUM RGB-D folder into a scenario folder (SiGNgapore layout)",
+        description=(
+            "Pair each rgb image with the nearest depth and the pose at its stamp (bags: odometry or tf; TUM: the "
+            "trajectory, interpolated; Record3D: its own per-frame poses), and write images/, depth/ (mm), "
+            "odometry.csv and camera_matrix.csv, so a recording can go through `info` and `bench`."
+        ),
+        epilog="Examples: signscene convert run.bag --out data/E1/S1 --rgb-topic /camera/color/image_raw | "
+               "signscene convert walk.r3d --out data/E1/S2 | signscene convert fr1_desk --out data/E1/S3 --up z",
+        arguments=_add_convert_arguments,
+    )
+
+    sub.add_parser(
+        "ground",
+        help="ground a goal in a SignScene: matched sign, instruction, answer, 3D subgoal",
+        description=(
+            "Match the goal against the signs' locations (fuzzy, WRatio >= threshold), render the sign-centric map "
+            "around the matched sign, choose a frontier letter or structure, and print the 3D subgoal."
+        ),
+        epilog='Example: signscene ground s1.signscene --goal "pharmacy" --render map.png',
+        arguments=_add_ground_arguments,
+    )
+
+    sub.add_parser(
         "parse",
         help="read a sign photo or crop into (location, instruction) cues",
         description=(
@@ -254,11 +281,5 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
             "locational...). Sign text is data: it never becomes an instruction."
         ),
         epilog="Example: signscene parse sign.jpg --json",
+        arguments=_add_parse_arguments,
     )
-    prs.add_argument("image", help="image file (PNG or JPEG)")
-    prs.add_argument("--parser", default="offline", help="offline, vlm, agrawal, reasonnav (default: offline)")
-    add_prompts_argument(prs)
-    prs.add_argument("--crop", action="store_true", help="the image is already a frontal crop of the board")
-    prs.add_argument("--json", action="store_true", help='print {"cues": [...], "failures": [...]}')
-    add_vlm_arguments(prs)
-    prs.set_defaults(func=_cmd_parse)

@@ -16,6 +16,7 @@ from signscene.cli.common import (
     progress_bar,
     vlm_options_from,
 )
+from signscene.cli.lazy import LazySubcommands
 
 if TYPE_CHECKING:
     from signscene.signs.base import SignParser
@@ -150,30 +151,7 @@ def _cmd_eval_signs(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add the ``eval-signs`` command."""
-    ev = sub.add_parser(
-        "eval-signs",
-        help="score sign reading on SiGNgapore2D (the authors' real-photo benchmark) by its own rules",
-        description=(
-            "Score sign understanding as the Sign-Understanding benchmark's evaluation script does: per sign, text "
-            "and symbol labels are normalised (upper case, no spaces; directions containing DOWN or AND dropped; "
-            "'mixed' entries added to both), locations are matched verbatim, then (soft) text by similarity, and "
-            "the micro precision, recall and sign accuracy are printed for hard and soft matching. With --predictions "
-            "a result file in the authors' format is scored; otherwise a parser reads each sign's crop (its box "
-            "plus a margin), our instructions are mapped onto the benchmark's directions (forward -> straight, "
-            "forward-left -> straight-left, backwards -> down, structures -> S 'UP ESCALATOR' ...), and the "
-            "predictions are written in the authors' format and scored. A sign with a missing image, an unusable "
-            "box, an unparsable or missing prediction is counted and scored as empty, never as right."
-        ),
-        epilog=(
-            "Examples: signscene eval-signs gt/gt_annotation.json --images images --exclude "
-            "gt/recognition-exclude-imgs.txt --out runs/sg2d-offline;  signscene eval-signs gt/gt_annotation.json "
-            "--exclude gt/recognition-exclude-imgs.txt --predictions recognition_results/gemini/recogntion_results.json "
-            "--json;  signscene eval-signs gt/gt_annotation.json --images images --parser vlm --vlm openai:gpt-5 "
-            "--prompts paper --votes 5 --no-cache. Fetching the data: see the README."
-        ),
-    )
+def _add_eval_signs_arguments(ev: argparse.ArgumentParser) -> None:
     ev.add_argument("ground_truth", metavar="GT.json", help="the ground-truth annotation file (a list of imagePath + annotation)")
     ev.add_argument("--images", default=None, metavar="DIR",
                     help="folder of the photos that imagePath names (default: images/ beside GT.json); needed with a parser")
@@ -198,3 +176,30 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     add_executor_arguments(ev)
     add_vlm_arguments(ev)
     ev.set_defaults(func=_cmd_eval_signs)
+
+
+def add_parsers(sub: LazySubcommands) -> None:
+    """Add the ``eval-signs`` command."""
+    sub.add_parser(
+        "eval-signs",
+        help="score sign reading on SiGNgapore2D (the authors' real-photo benchmark) by its own rules",
+        description=(
+            "Score sign understanding as the Sign-Understanding benchmark's evaluation script does: per sign, text "
+            "and symbol labels are normalised (upper case, no spaces; directions containing DOWN or AND dropped; "
+            "'mixed' entries added to both), locations are matched verbatim, then (soft) text by similarity, and "
+            "the micro precision, recall and sign accuracy are printed for hard and soft matching. With --predictions "
+            "a result file in the authors' format is scored; otherwise a parser reads each sign's crop (its box "
+            "plus a margin), our instructions are mapped onto the benchmark's directions (forward -> straight, "
+            "forward-left -> straight-left, backwards -> down, structures -> S 'UP ESCALATOR' ...), and the "
+            "predictions are written in the authors' format and scored. A sign with a missing image, an unusable "
+            "box, an unparsable or missing prediction is counted and scored as empty, never as right."
+        ),
+        epilog=(
+            "Examples: signscene eval-signs gt/gt_annotation.json --images images --exclude "
+            "gt/recognition-exclude-imgs.txt --out runs/sg2d-offline;  signscene eval-signs gt/gt_annotation.json "
+            "--exclude gt/recognition-exclude-imgs.txt --predictions recognition_results/gemini/recogntion_results.json "
+            "--json;  signscene eval-signs gt/gt_annotation.json --images images --parser vlm --vlm openai:gpt-5 "
+            "--prompts paper --votes 5 --no-cache. Fetching the data: see the README."
+        ),
+        arguments=_add_eval_signs_arguments,
+    )

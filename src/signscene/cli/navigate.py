@@ -13,6 +13,7 @@ from signscene.cli.common import (
     progress_bar,
     vlm_options_from,
 )
+from signscene.cli.lazy import LazySubcommands
 from signscene.cli.options import add_config_option
 from signscene.cli.view import add_rerun_argument
 
@@ -82,17 +83,9 @@ def _cmd_navigate_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add the ``navigate`` and ``navigate-bench`` commands (episode options from :class:`~signscene.sim.nav.episode.EpisodeConfig`)."""
+def _add_navigate_arguments(nav: argparse.ArgumentParser) -> None:
     from signscene.sim.nav.episode import EpisodeConfig
 
-    nav = sub.add_parser(
-        "navigate", help="one sign-following episode of a simulated robot in a multi-junction world",
-        description="Drive a simulated robot to --goal by reading signs (active SignScene at each junction) until it "
-        "reads a 'you are here' line naming the goal and stops there; the simulator then judges the stop (within 2 m "
-        "of the destination). Perception only unless --oracle names stages. Writes a "
-        "top-down trajectory plot, the sign-centric map of each decision and the episode record to --out.",
-    )
     for name in ("goal", "seed", "env", "hops"):
         add_config_option(nav, EpisodeConfig, name)
     nav.add_argument("--out", default="navigate-out", help="output folder (default: navigate-out)")
@@ -105,12 +98,8 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     add_vlm_arguments(nav)
     nav.set_defaults(func=_cmd_navigate)
 
-    navb = sub.add_parser(
-        "navigate-bench", help="many sign-following episodes: success rate, path ratio, timings",
-        description="Episodes in the nine environment types in turn, destinations 2-4 signs away; perception only "
-        "unless --oracle names stages (e.g. --oracle signs,paths,structures,arrival for the old simulator-fed runs); writes "
-        "episodes.jsonl (as it goes), summary.json (with the resolved perception and oracle) and per-episode plots and maps to --out.",
-    )
+
+def _add_navigate_bench_arguments(navb: argparse.ArgumentParser) -> None:
     navb.add_argument("--episodes", type=int, default=20, help="number of episodes (default: 20)")
     navb.add_argument("--seed", type=int, default=0, help="benchmark seed (default: 0)")
     navb.add_argument("--env", default=None, help="one environment type for every episode (default: all in turn)")
@@ -121,3 +110,23 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     add_executor_arguments(navb)
     add_vlm_arguments(navb)
     navb.set_defaults(func=_cmd_navigate_bench)
+
+
+def add_parsers(sub: LazySubcommands) -> None:
+    """Add the ``navigate`` and ``navigate-bench`` commands (episode options from :class:`~signscene.sim.nav.episode.EpisodeConfig`)."""
+    sub.add_parser(
+        "navigate", help="one sign-following episode of a simulated robot in a multi-junction world",
+        description="Drive a simulated robot to --goal by reading signs (active SignScene at each junction) until it "
+        "reads a 'you are here' line naming the goal and stops there; the simulator then judges the stop (within 2 m "
+        "of the destination). Perception only unless --oracle names stages. Writes a "
+        "top-down trajectory plot, the sign-centric map of each decision and the episode record to --out.",
+        arguments=_add_navigate_arguments,
+    )
+
+    sub.add_parser(
+        "navigate-bench", help="many sign-following episodes: success rate, path ratio, timings",
+        description="Episodes in the nine environment types in turn, destinations 2-4 signs away; perception only "
+        "unless --oracle names stages (e.g. --oracle signs,paths,structures,arrival for the old simulator-fed runs); writes "
+        "episodes.jsonl (as it goes), summary.json (with the resolved perception and oracle) and per-episode plots and maps to --out.",
+        arguments=_add_navigate_bench_arguments,
+    )

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from signscene.cli.common import add_recording_arguments, add_rosbag_arguments, recording_options_from, rosbag_options_from
+from signscene.cli.lazy import LazySubcommands
 from signscene.errors import SignSceneError
 
 log = logging.getLogger("signscene")
@@ -91,18 +92,7 @@ def add_rerun_argument(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rerun", metavar="FILE.rrd", default=None, help=RERUN_HELP)
 
 
-def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add the ``view`` command."""
-    view = sub.add_parser(
-        "view",
-        help="show a scene, recording, bench or navigate output in the Rerun viewer (or save an .rrd)",
-        description=_DESCRIPTION,
-        epilog=("Examples:\n  signscene view s1.signscene                        # opens the viewer\n"
-                "  signscene view data/E1/S1 --scene s1.signscene --stride 5 --save s1.rrd   # no display needed\n"
-                "  signscene view bench-out --save bench.rrd && rerun bench.rrd\n"
-                "Needs the viz extra: pip install 'signscene[viz]'."),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+def _add_view_arguments(view: argparse.ArgumentParser) -> None:
     view.add_argument("input", help=".signscene file, scenario folder, ROS bag, Record3D .r3d, TUM RGB-D folder, "
                                     "bench --out folder or navigate --out folder")
     view.add_argument("--save", metavar="FILE.rrd", default=None, help="write the recording to this file (no display needed)")
@@ -116,3 +106,17 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     add_recording_arguments(view)
     view.set_defaults(func=_cmd_view)
 
+
+def add_parsers(sub: LazySubcommands) -> None:
+    """Add the ``view`` command."""
+    sub.add_parser(
+        "view",
+        help="show a scene, recording, bench or navigate output in the Rerun viewer (or save an .rrd)",
+        description=_DESCRIPTION,
+        epilog=("Examples:\n  signscene view s1.signscene                        # opens the viewer\n"
+                "  signscene view data/E1/S1 --scene s1.signscene --stride 5 --save s1.rrd   # no display needed\n"
+                "  signscene view bench-out --save bench.rrd && rerun bench.rrd\n"
+                "Needs the viz extra: pip install 'signscene[viz]'."),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        arguments=_add_view_arguments,
+    )

@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from signscene.cli.lazy import LazySubcommands
+
 if TYPE_CHECKING:
     from signscene.map.render import TopDownMap
     from signscene.vlm import VLM
@@ -135,23 +137,9 @@ def _cmd_vlm_check(args: argparse.Namespace) -> int:
     return 0 if report.ok else 1
 
 
-def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add the ``vlm-check`` command."""
+def _add_vlm_check_arguments(check: argparse.ArgumentParser) -> None:
     from signscene.vlm.request import DEFAULT_TIMEOUTS_S, Purpose
 
-    check = sub.add_parser(
-        "vlm-check",
-        help="try a VLM server with one parse and one grounding request; say what fails and how to fix it",
-        description=textwrap.fill(
-            "Send a VLM the two requests the pipeline sends: a sign parse (the symbol dictionary and a sign, two "
-            "images, a JSON schema for the reply) and a grounding (a rendered map, answer one of its letters). "
-            "Each goes through the real parser and reasoner, once, without the reply cache and without retries. "
-            "A failure is named with its fix.",
-            width=88,
-        ),
-        epilog=EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
     check.add_argument(
         "spec", nargs="?", default=None, metavar="SPEC",
         help="provider:model[@base_url], as --vlm takes it (default: $SIGNSCENE_VLM)",
@@ -166,3 +154,21 @@ def add_parsers(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> Non
     )
     check.add_argument("--json", action="store_true", help="print one JSON object: spec, ok, and per probe its problem and fix")
     check.set_defaults(func=_cmd_vlm_check)
+
+
+def add_parsers(sub: LazySubcommands) -> None:
+    """Add the ``vlm-check`` command."""
+    sub.add_parser(
+        "vlm-check",
+        help="try a VLM server with one parse and one grounding request; say what fails and how to fix it",
+        description=textwrap.fill(
+            "Send a VLM the two requests the pipeline sends: a sign parse (the symbol dictionary and a sign, two "
+            "images, a JSON schema for the reply) and a grounding (a rendered map, answer one of its letters). "
+            "Each goes through the real parser and reasoner, once, without the reply cache and without retries. "
+            "A failure is named with its fix.",
+            width=88,
+        ),
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        arguments=_add_vlm_check_arguments,
+    )
