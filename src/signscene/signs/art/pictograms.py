@@ -13,7 +13,16 @@ from PIL import Image
 from signscene.signs.art.arrows import polyline_arrow
 from signscene.signs.art.pen import CANVAS, Pen, Pt, uniform
 
-__all__ = ["BODIES", "figure", "outline", "panel", "pin", "with_level"]
+__all__ = ["BODIES", "MIRROR_SHARE", "figure", "outline", "panel", "pin", "with_level"]
+
+MIRROR_SHARE = 0.2
+"""Share of level-change pictograms drawn mirrored (an up flight rising to the left).
+
+Wayfinding pictograms read left to right: an up escalator or stair rises to the right and a
+down one descends to the right (ISO 7001's figures, and most transit and mall signage);
+mirrored ones appear, beside a left-pointing arrow for instance, but are the exception.
+Where the small arrow is lost to blur, that slope is what tells up from down; drawing the
+mirrored form half the time (as this pool once did) taught the classifier to ignore it."""
 
 def figure(pen: Pen, foot: np.ndarray, height: float, lean: float, fill: int = 255) -> None:
     """A stick figure standing at ``foot``: head, body, legs apart, arms."""
@@ -210,7 +219,7 @@ def with_level(body: Callable[[Pen, np.random.Generator, float], None], level: i
 
     The body rises to the right; going down mirrors it, so it descends to the right. The
     arrow runs along the slope (up-right for up, down-right for down) or straight up or
-    down beside the body; the whole picture may then be mirrored, as real pictograms are.
+    down beside the body; the whole picture may then be mirrored (:data:`MIRROR_SHARE`).
     """
     pen = Pen()
     if not level:
@@ -236,7 +245,7 @@ def with_level(body: Callable[[Pen, np.random.Generator, float], None], level: i
         c = np.array([uniform(rng, 0.15, 0.3), uniform(rng, 0.25, 0.35)]) if place == "high" else np.array([uniform(rng, -0.2, 0.2), -0.32])
         pen.disc(c, 0.17, fill=0)
         polyline_arrow(pen, [c - d * 0.14, c + d * 0.14], rng, w * 0.7, head_scale=uniform(rng, 0.4, 1.0))
-        if rng.random() < 0.5:
+        if rng.random() < MIRROR_SHARE:
             pen.image = pen.image.transpose(Image.FLIP_LEFT_RIGHT)
         return pen
     if place == "over":
@@ -253,7 +262,7 @@ def with_level(body: Callable[[Pen, np.random.Generator, float], None], level: i
         # Keep clear of the body under the arrow.
         pen.disc(c, 0.2, fill=0)
     polyline_arrow(pen, [c - d * 0.17, c + d * 0.17], rng, w * 0.75, head_scale=uniform(rng, 0.4, 1.0))
-    if rng.random() < 0.5:
+    if rng.random() < MIRROR_SHARE:
         pen.image = pen.image.transpose(Image.FLIP_LEFT_RIGHT)
     return pen
 
@@ -283,7 +292,7 @@ def _along_slope(pen: Pen, inner: Pen, level: int, rng: np.random.Generator, w: 
     if rng.random() < 0.6:
         pen.line([c - slope * (half + 0.04), c + slope * (half + 0.06)], stroke * uniform(rng, 2.5, 4.0), fill=0)
     polyline_arrow(pen, [c - slope * half, c + slope * half], rng, stroke, head_scale=uniform(rng, 0.3, 0.5))
-    if rng.random() < 0.5:
+    if rng.random() < MIRROR_SHARE:
         pen.image = pen.image.transpose(Image.FLIP_LEFT_RIGHT)
 
 
