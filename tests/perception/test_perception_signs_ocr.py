@@ -31,7 +31,8 @@ def box_mask(box: tuple[float, ...], shape: tuple[int, int]) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def detector() -> OcrSignDetector:
-    return OcrSignDetector()
+    """The detector with every line read, so the tests can check the text too."""
+    return OcrSignDetector(read_all_text=True)
 
 
 TWO_BOARDS = [
@@ -82,6 +83,22 @@ def test_text_without_board_has_lower_score(detector: OcrSignDetector, board_ima
     assert len(on_board) == 1
     assert len(bare) == 1 and bare[0].text == "Pharmacy"
     assert bare[0].score < 0.8 * on_board[0].score
+
+
+def test_by_default_only_text_without_a_board_is_read(detector: OcrSignDetector, board_image: Callable) -> None:
+    """The default reads only what decides (a group without board evidence must read as a
+    word): the same detections as with every line read, boards' text left empty."""
+    frame, _ = board_image([((80, 100, 250, 160), (20, 60, 160), ("Pharmacy",))], seed=0)
+    im = Image.fromarray(frame.rgb.copy())
+    ImageDraw.Draw(im).text((380, 300), "Pharmacy", font=ImageFont.truetype(str(FONT_PATH), 18), fill=(255, 255, 255))
+    frame2 = type(frame)(index=0, timestamp=0.0, rgb=np.asarray(im).copy(), intrinsics=frame.intrinsics,
+                         world_from_camera=frame.world_from_camera)
+    every = detector.detect_signs(frame2)
+    default = OcrSignDetector().detect_signs(frame2)
+    assert [(d.box_xyxy, d.score) for d in default] == [(d.box_xyxy, d.score) for d in every]
+    assert all(np.array_equal(a.mask, b.mask) for a, b in zip(default, every, strict=True))
+    assert [d.text for d in every] == ["Pharmacy", "Pharmacy"]
+    assert [d.text for d in default] == ["", "Pharmacy"]  # the board's text is the parser's to read
 
 
 def test_recognition_off(board_image: Callable) -> None:

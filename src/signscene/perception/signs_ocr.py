@@ -80,7 +80,13 @@ class OcrSignDetector:
     """Sign boards around OCR text lines, each with its mask and (optionally) its text.
 
     Args:
-        recognize: Also read the text of each line (about 15 ms per line on a CPU core).
+        recognize: Read text where it decides: a group of lines without board evidence is
+            kept only when it reads as at least two characters (about 15 ms per line on a
+            CPU core). Off, every group is kept and no text is read.
+        read_all_text: Also read the lines of boards that have board evidence, for the
+            detections' ``text`` (and the scene's sign text). Off by default: it changes no
+            detection, costs a third of the detector's time on sign-rich frames, and the
+            sign parser reads each board's best views anyway.
         det_max_side: The text detector sees the image scaled so its longer side is at most
             this (smaller is faster, larger finds smaller text).
         box_thresh: Text detector box score threshold (rapidocr ``Det.box_thresh``).
@@ -102,6 +108,7 @@ class OcrSignDetector:
         self,
         *,
         recognize: bool = True,
+        read_all_text: bool = False,
         det_max_side: int = 960,
         box_thresh: float = 0.5,
         min_text_score: float = 0.5,
@@ -118,6 +125,7 @@ class OcrSignDetector:
         if not board_color_tolerance > 0 or not max_board_growth > 0:
             raise ConfigError("board_color_tolerance and max_board_growth must be positive")
         self.recognize = bool(recognize)
+        self.read_all_text = bool(read_all_text)
         self.det_max_side = int(det_max_side)
         self.min_text_score = float(min_text_score)
         self.min_text_height_px = float(min_text_height_px)
@@ -133,7 +141,15 @@ class OcrSignDetector:
         )
 
     def read_lines(self, rgb: np.ndarray) -> list[TextLine]:
-        """Text lines of an (H, W, 3) uint8 RGB image, top to bottom."""
+        """Text lines of an (H, W, 3) uint8 RGB image, in the detector's order, each read
+        when ``recognize`` is on."""
+        lines = self._find_lines(rgb)
+        if self.recognize and lines:
+            lines = self._read_text(np.ascontiguousarray(rgb[..., ::-1]), lines)
+        return lines
+
+    def _find_lines(self, rgb: np.ndarray) -> list[TextLine]:
+        """Text lines of an (H, W, 3) uint8 RGB image, not read."""
         if rgb.ndim != 3 or min(rgb.shape[:2]) < 8 or int(rgb.max()) == int(rgb.min()):
             return []
         bgr = np.ascontiguousarray(rgb[..., ::-1])  # rapidocr's models take OpenCV channel order
@@ -149,8 +165,6 @@ class OcrSignDetector:
             for q, s in zip(quads, det.scores, strict=True)
             if _quad_height(q) >= self.min_text_height_px
         ]
-        if self.recognize and lines:
-            lines = self._read_text(bgr, lines)
         return lines
 
     @staticmethod
@@ -181,7 +195,7 @@ class OcrSignDetector:
 
     def detect_signs(self, frame: Frame) -> list[Detection]:
         """Sign boards in ``frame``, ordered top to bottom then left to right."""
-        lines = self.read_lines(frame.rgb)
+        lines = self._find_lines(frame.rgb)
         if not lines:
             return []
         h, w = frame.rgb.shape[:2]
@@ -202,6 +216,13 @@ class OcrSignDetector:
             [np.concatenate([line.quad.min(axis=0), line.quad.max(axis=0)]) * scale for line in lines],
             boards,
         )
+        if self.recognize:
+            # Only a group without board evidence needs its text (to tell words from texture).
+            unread = [i for members in groups if self.read_all_text or not any(boards[i].evidence for i in members) for i in members]
+            if unread:
+                read = self._read_text(np.ascontiguousarray(frame.rgb[..., ::-1]), [lines[i] for i in unread])
+                for i, line in zip(unread, read, strict=True):
+                    lines[i] = line
         for members in groups:
             hull = hull_mask([boards[i] for i in members], scale, (h, w))
             box = box_from_mask(hull)
