@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import importlib
 import json
 import subprocess
 import sys
@@ -77,12 +78,16 @@ _HEAVY = ("signscene.pipeline", "signscene.fuse", "signscene.build", "signscene.
           "signscene.sim", "signscene.vlm", "scipy", "cv2")
 """What the config classes behind some commands' flags import: only those commands should pay for it."""
 
+_RUNNING = ("scipy", "shapely", "signscene.build", "signscene.pipeline.core", "signscene.fuse.builder",
+            "signscene.robot.active", "signscene.sim.nav.episode", "signscene.sim.nav.robot")
+"""What running a build, a benchmark or an episode imports, and reading their configs for flags does not."""
 
-def _heavy_modules_after(code: str) -> list[str]:
-    """The modules of :data:`_HEAVY` that ``code`` imports, run in a fresh interpreter."""
+
+def _heavy_modules_after(code: str, heavy: tuple[str, ...] = _HEAVY) -> list[str]:
+    """The modules of ``heavy`` (and their submodules) that ``code`` imports, run in a fresh interpreter."""
     script = f"import contextlib, sys\nwith contextlib.suppress(SystemExit):\n    {code}\nprint(*sys.modules, file=sys.stderr)"
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
-    return sorted(m for m in out.stderr.split() if any(m == h or m.startswith(h + ".") for h in _HEAVY))
+    return sorted(m for m in out.stderr.split() if any(m == h or m.startswith(h + ".") for h in heavy))
 
 
 def test_top_level_help_imports_no_command_config() -> None:
@@ -95,6 +100,21 @@ def test_a_command_imports_its_own_configs_only() -> None:
     assert _heavy_modules_after(parse + "(['info', 'data'])") == []
     bench = _heavy_modules_after(parse + "(['bench', 'data', '--out', 'runs'])")
     assert "signscene.bench.config" in bench  # its flags were added when it was parsed
+
+
+@pytest.mark.parametrize("argv", [["build", "x", "--out", "y"], ["bench", "data", "--out", "runs"], ["navigate"],
+                                  ["navigate-bench"]])
+def test_a_commands_flags_import_none_of_what_runs_it(argv: list[str]) -> None:
+    assert _heavy_modules_after(f"from signscene.cli import build_parser; build_parser().parse_args({argv!r})",
+                                _RUNNING) == []
+
+
+@pytest.mark.parametrize("package", ["signscene.fuse", "signscene.pipeline", "signscene.robot"])
+def test_lazy_package_names_resolve(package: str) -> None:
+    module = importlib.import_module(package)
+    assert all(getattr(module, name) is not None for name in module.__all__)
+    with pytest.raises(AttributeError, match=f"module '{package}' has no attribute 'nope'"):
+        module.nope  # noqa: B018 - the attribute access is the test
 
 
 @pytest.fixture(scope="module")

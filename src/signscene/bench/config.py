@@ -23,12 +23,13 @@ from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 from signscene.bench.methods import METHODS, ORACLE_STAGES, parse_oracle
-from signscene.build import TRUTH_BACKEND, BuildConfig, resolve_structures, truth_roles
 from signscene.errors import ConfigError
 from signscene.fuse import FusionConfig
 from signscene.fuse.keyframes import KeyframeConfig
 from signscene.map.render import RenderConfig
+from signscene.pipeline.config import BuildConfig, resolve_structures
 from signscene.reason.factory import ReasonerConfig
+from signscene.truth import TRUTH_BACKEND, truth_roles
 
 __all__ = ["BenchConfig"]
 

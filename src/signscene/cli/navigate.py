@@ -24,15 +24,15 @@ _ORACLE_HELP = ("stages to take from the simulator instead of perceiving or deci
 
 
 def _episode_base(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from signscene.sim.nav.episode import EpisodeConfig, parse_oracle
+    from signscene.sim.nav.config import EpisodeConfig, parse_oracle
 
     return EpisodeConfig(signs=args.signs, paths=args.paths, structures=args.structures, oracle=parse_oracle(args.oracle),
                          vlm=args.vlm, vlm_options=vlm_options_from(args) if args.vlm else None)
 
 
 def _add_perception_arguments(p: argparse.ArgumentParser) -> None:
-    """``--signs``, ``--paths`` and ``--structures`` from :class:`~signscene.sim.nav.episode.EpisodeConfig`, and ``--oracle``."""
-    from signscene.sim.nav.episode import EpisodeConfig
+    """``--signs``, ``--paths`` and ``--structures`` from :class:`~signscene.sim.nav.config.EpisodeConfig`, and ``--oracle``."""
+    from signscene.sim.nav.config import EpisodeConfig
 
     for name in ("signs", "paths", "structures"):
         add_config_option(p, EpisodeConfig, name)
@@ -84,7 +84,7 @@ def _cmd_navigate_bench(args: argparse.Namespace) -> int:
 
 
 def _add_navigate_arguments(nav: argparse.ArgumentParser) -> None:
-    from signscene.sim.nav.episode import EpisodeConfig
+    from signscene.sim.nav.config import EpisodeConfig
 
     for name in ("goal", "seed", "env", "hops"):
         add_config_option(nav, EpisodeConfig, name)
@@ -113,7 +113,7 @@ def _add_navigate_bench_arguments(navb: argparse.ArgumentParser) -> None:
 
 
 def add_parsers(sub: LazySubcommands) -> None:
-    """Add the ``navigate`` and ``navigate-bench`` commands (episode options from :class:`~signscene.sim.nav.episode.EpisodeConfig`)."""
+    """Add the ``navigate`` and ``navigate-bench`` commands (episode options from :class:`~signscene.sim.nav.config.EpisodeConfig`)."""
     sub.add_parser(
         "navigate", help="one sign-following episode of a simulated robot in a multi-junction world",
         description="Drive a simulated robot to --goal by reading signs (active SignScene at each junction) until it "

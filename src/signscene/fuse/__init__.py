@@ -28,9 +28,31 @@ boards a frame between keyframes sees, projected from its pose) and :mod:`~signs
 (:class:`SceneBuilder`).
 """
 
-from signscene.fuse.builder import SceneBuilder
+from typing import TYPE_CHECKING, Any
+
 from signscene.fuse.config import FusionConfig
-from signscene.fuse.fitting import fit_plane_ransac, oriented_box_gravity
 from signscene.fuse.keyframes import KeyframeConfig, KeyframeSelector
 
+if TYPE_CHECKING:
+    from signscene.fuse.builder import SceneBuilder
+    from signscene.fuse.fitting import fit_plane_ransac, oriented_box_gravity
+
+# Imported on first use: the builder pulls in scipy and the map, and the configs above are read
+# by code (the CLI's flags among it) that never fuses.
+_LAZY = {
+    "SceneBuilder": "signscene.fuse.builder",
+    "fit_plane_ransac": "signscene.fuse.fitting",
+    "oriented_box_gravity": "signscene.fuse.fitting",
+}
+
 __all__ = ["FusionConfig", "KeyframeConfig", "KeyframeSelector", "SceneBuilder", "fit_plane_ransac", "oriented_box_gravity"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -26,6 +26,8 @@ reads the parsing views back from the recording instead of keeping them.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from signscene.pipeline.config import (
     STAGES,
     BuildConfig,
@@ -33,8 +35,10 @@ from signscene.pipeline.config import (
     PipelineConfig,
     resolve_structures,
 )
-from signscene.pipeline.core import Pipeline
 from signscene.truth import TRUTH_BACKEND, truth_roles
+
+if TYPE_CHECKING:
+    from signscene.pipeline.core import Pipeline
 
 __all__ = [
     "STAGES",
@@ -46,3 +50,14 @@ __all__ = [
     "resolve_structures",
     "truth_roles",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    # Pipeline is imported on first use: it pulls in every stage (fusion, perception, reasoning),
+    # and the configs above are read by code (the CLI's flags among it) that runs none of them.
+    if name == "Pipeline":
+        from signscene.pipeline.core import Pipeline
+
+        globals()["Pipeline"] = Pipeline
+        return Pipeline
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

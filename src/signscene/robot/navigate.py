@@ -21,40 +21,22 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from signscene.map.scene import SceneSign
 from signscene.reason.ground import Grounding
-from signscene.robot.active import ActiveConfig, ActiveSignScene, Perception, State, run_leg
+from signscene.robot.active import ActiveSignScene, Perception, State, run_leg
 from signscene.robot.backtrack import JunctionChoice, junction_choice, rank_alternatives, retrace, take_alternative
 from signscene.robot.base import Robot
+from signscene.robot.config import NavigateConfig
 from signscene.robot.frontier import frontier_candidates
 from signscene.robot.record import BacktrackRecord, EpisodeRecord, RankedBranch
 from signscene.signs.base import SignParser
 
 __all__ = ["NavigateConfig", "EpisodeResult", "navigate"]
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class NavigateConfig:
-    """Budgets of one episode.
-
-    Attributes:
-        max_legs: Legs run at most (a leg after a backtrack counts).
-        max_backtracks: Returns to a junction at most.
-        max_time_s: Robot-clock budget.
-        trail_step_m: The way back is the odometry positions passed, one kept every this many metres.
-        active: Parameters of each leg.
-    """
-
-    max_legs: int = 8
-    max_backtracks: int = 4
-    max_time_s: float = 1200.0
-    trail_step_m: float = 0.5
-    active: ActiveConfig = field(default_factory=ActiveConfig)
 
 
 @dataclass(slots=True, kw_only=True)

@@ -1,5 +1,6 @@
 """Navigation in SignScene-Sim: multi-junction worlds, the simulated robot, episodes and their benchmark.
 
+``config`` holds an episode's configuration (plain data, what the CLI's flags read);
 ``world`` builds worlds of several junctions with a destination; ``robot`` is the simulated
 robot (camera, odometry, motion) behind :class:`signscene.robot.base.Robot`; ``truth`` its
 simulator-truth detectors (the ``--oracle`` stages); ``episode`` runs

@@ -34,69 +34,21 @@ import numpy as np
 
 from signscene.errors import ConfigError
 from signscene.robot.active import Perception
-from signscene.robot.navigate import EpisodeResult, NavigateConfig, navigate
+from signscene.robot.navigate import EpisodeResult, navigate
 from signscene.sim.nav.record import DecisionRecorder
-from signscene.sim.nav.robot import SimRobot, SimRobotConfig
+from signscene.sim.nav.config import ORACLE_STAGES, EpisodeConfig, parse_oracle
+from signscene.sim.nav.robot import SimRobot
 from signscene.sim.nav.truth import SimTruthPathSegmenter, SimTruthSignDetector, SimTruthStructureDetector
 from signscene.sim.nav.world import STOP_RADIUS_M, build_nav_world
-from signscene.truth import parse_stages
 
 __all__ = ["EpisodeConfig", "run_episode", "episode_hops", "ORACLE_STAGES", "parse_oracle", "resolved_perception",
            "make_perception", "judge", "Verdict", "WRONG_PLACE"]
-
-ORACLE_STAGES = ("signs", "paths", "structures", "arrival")
-"""What an episode can take from the simulator instead of perceiving or deciding it."""
 
 TRUTH = "sim-truth"
 """The name outputs give a stage taken from the simulator (:mod:`signscene.sim.nav.truth`)."""
 
 WRONG_PLACE = "stopped at the wrong place"
 """The failure reason of a robot that decided it had arrived, farther than the stop radius from the destination."""
-
-
-def parse_oracle(text: str | None) -> tuple[str, ...]:
-    """``"arrival,signs"`` as stages in :data:`ORACLE_STAGES` order; ``""``/None: none.
-
-    >>> parse_oracle("arrival, signs")
-    ('signs', 'arrival')
-    """
-    return parse_stages(text, ORACLE_STAGES)
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class EpisodeConfig:
-    """One episode.
-
-    Attributes:
-        env: Environment type.
-        seed: World and noise seed.
-        hops: Signs between the start and the destination.
-        goal: Destination text given to the robot (None: the world's destination name).
-        signs: Sign detector (a ``signs`` registry backend); reading is always the parser's.
-        paths: Path segmenter (a ``paths`` registry backend). ``seeded`` by default: on the
-            robot's views it finds the simulator's floor far more precisely than
-            ``geometric`` (which also takes lawns and floor beyond the walkways; README).
-        structures: Structure detector (a ``structures`` registry backend).
-        oracle: Stages taken from the simulator instead (:data:`ORACLE_STAGES`); a stage
-            named here overrides its backend above.
-        vlm: VLM spec for parsing and reasoning; None: offline parser, geometric reasoner.
-        vlm_options: ``create_vlm`` options (cache, replay).
-        robot: Robot parameters.
-        navigate: Budgets.
-    """
-
-    env: str = "mall_a"
-    seed: int = 0
-    hops: int = 3
-    goal: str | None = None
-    signs: str = "ocr"
-    paths: str = "seeded"
-    structures: str = "geometric"
-    oracle: tuple[str, ...] = ()
-    vlm: str | None = None
-    vlm_options: dict[str, Any] | None = None
-    robot: SimRobotConfig = SimRobotConfig()
-    navigate: NavigateConfig = NavigateConfig()
 
 
 def episode_hops(seed: int, episode: int) -> int:

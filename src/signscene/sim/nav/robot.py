@@ -23,45 +23,13 @@ from shapely.geometry import Point
 from shapely.prepared import prep
 
 from signscene.robot.base import Motion, Pose2D, wrap_angle
+from signscene.sim.nav.config import SimRobotConfig
 from signscene.sim.nav.world import NavWorld
 from signscene.sim.record import default_intrinsics
 from signscene.sim.render import Renderer, RenderResult
 from signscene.types import Frame
 
 __all__ = ["SimRobotConfig", "SimRobot", "TrackPoint", "camera_pose"]
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class SimRobotConfig:
-    """The simulated robot.
-
-    Attributes:
-        radius_m: Footprint radius (collision disc).
-        camera_height_m: Camera height above the floor.
-        width: Default image width, pixels.
-        height: Default image height, pixels.
-        hfov_deg: Horizontal field of view.
-        sim_dt_s: Integration step.
-        max_v_m_s: Speed limit.
-        max_w_rad_s: Turn rate limit.
-        sigma_d_m: Odometry distance noise, metres per square-root metre.
-        sigma_yaw_rad: Odometry heading noise per square-root radian turned.
-        sigma_yaw_per_m: Odometry heading noise per square-root metre driven.
-        max_tilt_rad: Camera tilt limit (either way).
-    """
-
-    radius_m: float = 0.3
-    camera_height_m: float = 1.3
-    width: int = 320
-    height: int = 240
-    hfov_deg: float = 66.0
-    sim_dt_s: float = 0.05
-    max_v_m_s: float = 1.0
-    max_w_rad_s: float = 1.2
-    sigma_d_m: float = 0.02
-    sigma_yaw_rad: float = 0.01
-    sigma_yaw_per_m: float = 0.005
-    max_tilt_rad: float = 0.8
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
