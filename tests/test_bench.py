@@ -149,19 +149,21 @@ def test_default_pipeline_reads_no_truth(dataset: Path, tmp_path: Path, capsys: 
         assert a == b and a["oracle"] == [] and a["backends"]["structures"] == "geometric"
 
     # The Python API on a plain list of one scenario's frames builds the same scene as the
-    # benchmark's build, and grounds every query's goal where `signscene ground` does.
+    # benchmark's build, and grounds every query's goal where `signscene ground` does: on the
+    # first scenario where the benchmark grounded a query, so the comparison means something.
     from signscene import Pipeline, PipelineConfig, open_scenario
 
-    frames = list(open_scenario(hidden / "E1" / "S1"))
+    records = [json.loads(x) for x in (tmp_path / "with" / "queries.jsonl").read_text().splitlines()]
+    env, scenario = min((r["env"], r["scenario"]) for r in records if r["subgoal"] is not None)
+    frames = list(open_scenario(hidden / env / scenario))
     pipe = Pipeline(PipelineConfig(stride=2))
     for frame in frames[::2]:
         pipe.add(frame)
     scene = pipe.scene()
-    saved = tmp_path / "with" / "scenes" / "E1_S1.signscene"
+    saved = tmp_path / "with" / "scenes" / f"{env}_{scenario}.signscene"
     assert scene.summary() == SignScene.load(saved).summary()
     assert len(pipe._views) <= sum(len(s.views) for s in pipe.fused().signs)  # only parsing views are kept
-    goals = sorted({r["destination"] for r in (json.loads(x) for x in (tmp_path / "with" / "queries.jsonl").read_text().splitlines())
-                    if (r["env"], r["scenario"]) == ("E1", "S1")})
+    goals = sorted({r["destination"] for r in records if (r["env"], r["scenario"]) == (env, scenario)})
     assert goals
     grounded = 0
     for goal in goals:
