@@ -29,6 +29,7 @@ from signscene.sim.layout import ArmPlan, _close_pair, plan_arms
 from signscene.sim.queries import (
     EXTRA_MIN_ANGLE_DEG,
     EXTRA_MIN_GAP_M,
+    EXTRA_RELAXED,
     _corridors,
     extra_places,
     option_points,
@@ -71,36 +72,61 @@ def test_every_realistic_query_has_four_options_and_extras_are_never_the_answer(
     assert extras >= 3  # (two, one and none at these worlds)
 
 
+def _check_extras(env: str, seed: int, rec: RecordedScenario) -> tuple[float, float]:
+    """Every option's lifted point lands on it; extra places are off every branch, at least
+    ``EXTRA_MIN_GAP_M`` from each branch's point and the relaxed floor from each other, seen
+    at least the relaxed floor's angle apart. Returns the least (gap, angle) among the options."""
+    least_angle, least_gap = EXTRA_RELAXED[-1]
+    gaps, angles = [np.inf], [np.inf]
+    w = realistic(env, seed)
+    points = option_points(w, depth_m=CONFIG.option_depth_m)
+    places = extra_places(w, points)
+    at = {letter: points[b] if b >= 0 else places[b] for letter, b in rec.option_branches.items()}
+    corridors = _corridors(w)
+    sc = open_scenario(rec.path)
+    effects = json.loads((rec.path / "annotations" / "effects.json").read_text())
+    eye = np.asarray(effects["frames"][rec.query_frame]["world_from_camera"])[:3, 3]
+    for letter, b in rec.option_branches.items():
+        p = at[letter]
+        # Lifted from the written depth (256x192, noisy) and drifted pose, like the benchmark
+        # does: it lands on its own point, nearer than to any other option.
+        option = sc.query.option(letter)
+        lifted = lift_pixel(sc.frame_by_id(option.frame_id), option.point_uv)
+        dists = {other: float(np.linalg.norm(lifted[:2] - q[:2])) for other, q in at.items()}
+        assert min(dists, key=dists.get) == letter and dists[letter] < 2.0, (env, seed, letter, dists)
+        if b >= 0:
+            continue
+        assert not corridors.contains(Point(*p[:2])), "an extra place lies in a branch's corridor"
+        assert all(w.branches[bid].kind is BranchKind.STRUCTURE or
+                   np.linalg.norm(p[:2] - points[bid][:2]) >= EXTRA_MIN_GAP_M for bid in points)
+        for other, q in at.items():
+            if other == letter:
+                continue
+            gap = float(np.linalg.norm(p[:2] - q[:2]))
+            assert gap >= (EXTRA_MIN_GAP_M if rec.option_branches[other] >= 0 else least_gap)
+            r1, r2 = (p - eye) / np.linalg.norm(p - eye), (q - eye) / np.linalg.norm(q - eye)
+            angle = math.degrees(math.acos(np.clip(r1 @ r2, -1, 1)))
+            assert angle >= least_angle - 1e-6
+            gaps.append(gap)
+            angles.append(angle)
+    return min(gaps), min(angles)
+
+
 def test_extra_options_are_real_floor_points_off_every_branch_and_apart(
         recorded: dict[tuple[str, int], RecordedScenario]) -> None:
     for (env, seed), rec in recorded.items():
-        w = realistic(env, seed)
-        points = option_points(w, depth_m=CONFIG.option_depth_m)
-        places = extra_places(w, points)
-        at = {letter: points[b] if b >= 0 else places[b] for letter, b in rec.option_branches.items()}
-        corridors = _corridors(w)
-        sc = open_scenario(rec.path)
-        effects = json.loads((rec.path / "annotations" / "effects.json").read_text())
-        eye = np.asarray(effects["frames"][rec.query_frame]["world_from_camera"])[:3, 3]
-        for letter, b in rec.option_branches.items():
-            p = at[letter]
-            # Lifted from the written depth (256x192, noisy) and drifted pose, like the benchmark
-            # does: it lands on its own point, nearer than to any other option.
-            option = sc.query.option(letter)
-            lifted = lift_pixel(sc.frame_by_id(option.frame_id), option.point_uv)
-            dists = {other: float(np.linalg.norm(lifted[:2] - q[:2])) for other, q in at.items()}
-            assert min(dists, key=dists.get) == letter and dists[letter] < 2.0, (env, seed, letter, dists)
-            if b >= 0:
-                continue
-            assert not corridors.contains(Point(*p[:2])), "an extra place lies in a branch's corridor"
-            assert all(w.branches[bid].kind is BranchKind.STRUCTURE or
-                       np.linalg.norm(p[:2] - points[bid][:2]) >= EXTRA_MIN_GAP_M for bid in points)
-            for other, q in at.items():
-                if other == letter:
-                    continue
-                assert np.linalg.norm(p[:2] - q[:2]) >= EXTRA_MIN_GAP_M
-                r1, r2 = (p - eye) / np.linalg.norm(p - eye), (q - eye) / np.linalg.norm(q - eye)
-                assert math.degrees(math.acos(np.clip(r1 @ r2, -1, 1))) >= EXTRA_MIN_ANGLE_DEG - 1e-6
+        _check_extras(env, seed, rec)
+
+
+def test_a_narrow_plaza_gets_its_four_options_closer_together(tmp_path: Path) -> None:
+    """This world's query frame sees its free floor only narrowly: with the preferred spacing
+    (15 degrees, 2 m) the query had three options; the relaxed spacing gives four, still apart."""
+    rec = record_scenario(realistic("hospital_b", 8), tmp_path / "s", seed=1,
+                          config=RecordConfig(width=320, height=240, frames=8, query_walk_frames=3), difficulty="realistic")
+    assert list(rec.option_branches) == ["A", "B", "C", "D"]
+    assert sum(b < 0 for b in rec.option_branches.values()) >= 1
+    gap, angle = _check_extras("hospital_b", 8, rec)
+    assert gap < EXTRA_MIN_GAP_M or angle < EXTRA_MIN_ANGLE_DEG  # the relaxed spacing was needed
 
 
 def test_extra_options_never_depend_on_the_answer(tmp_path: Path,

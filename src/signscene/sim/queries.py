@@ -15,7 +15,8 @@ points of the junction's open floor (the hub, a plaza; outdoors also the lawn be
 paths) that lie in no branch's corridor, at least ``EXTRA_MIN_GAP_M`` from every branch's
 option point. A place is added when it is that far from every option already taken and seen at
 least ``EXTRA_MIN_ANGLE_DEG`` away from each of them; among those, the one seen furthest from
-its nearest option. The rule is geometric, from the world and the frame alone: it never looks
+its nearest option. Where that leaves a query short of four, closer places are allowed, down
+to 7 degrees and 1.25 m apart (:data:`EXTRA_RELAXED`). The rule is geometric, from the world and the frame alone: it never looks
 at which branch a query's answer is, and an extra place is never an answer. Option ids are a
 branch id (``>= 0``) or, for an extra place, a negative id (its key in :func:`extra_places`).
 """
@@ -40,7 +41,7 @@ from signscene.types import Intrinsics
 
 __all__ = [
     "QUERY_VIEW_HEIGHT_M", "READABLE_MAX_ANGLE_DEG", "READABLE_MIN_AREA", "READABLE_MIN_FRAMES",
-    "EXTRA_MIN_GAP_M", "EXTRA_MIN_ANGLE_DEG", "EXTRA_GRID_M",
+    "EXTRA_MIN_GAP_M", "EXTRA_MIN_ANGLE_DEG", "EXTRA_RELAXED", "EXTRA_GRID_M",
     "option_points", "extra_places", "visible_options", "branch_choice", "query_options", "query_view",
     "readable_signs", "make_query",
 ]
@@ -57,6 +58,12 @@ EXTRA_MIN_GAP_M = 2.0
 """An extra place lies at least this far (floor distance) from every other option."""
 EXTRA_MIN_ANGLE_DEG = 15.0
 """... and is seen at least this far (angle between the viewing rays) from each of them."""
+EXTRA_RELAXED = ((15.0, 2.0), (10.0, 1.5), (7.0, 1.25))
+"""(angle, gap) tried in turn until a query has its four options: a junction whose free floor
+is seen only narrowly (a short plaza between two walls) gets places closer together rather
+than fewer options. The first pair is (``EXTRA_MIN_ANGLE_DEG``, ``EXTRA_MIN_GAP_M``); the
+last is the least any two options are apart (7 degrees is about 75 px at 640 px, 60 degrees
+of view)."""
 EXTRA_GRID_M = 0.75
 """Spacing of the floor grid that extra places are taken from."""
 
@@ -155,20 +162,34 @@ def branch_choice(world: World, visible: dict[int, tuple[float, float]], max_opt
 def _extra_choice(eye: np.ndarray, taken: Sequence[np.ndarray], places: dict[int, np.ndarray],
                   candidates: Sequence[int], count: int) -> list[int]:
     """Up to ``count`` of ``candidates`` (keys of ``places``) added to the options at ``taken``,
-    seen from ``eye`` (see the module docstring for the rule)."""
+    seen from ``eye`` (see the module docstring for the rule), with the first of
+    :data:`EXTRA_RELAXED` that gives ``count`` (else the one that gives the most)."""
+    best: list[int] = []
+    for angle_deg, gap_m in EXTRA_RELAXED:
+        chosen = _extra_choice_at(eye, taken, places, candidates, count, angle_deg=angle_deg, gap_m=gap_m)
+        if len(chosen) > len(best):
+            best = chosen
+        if len(best) >= count:
+            break
+    return best
+
+
+def _extra_choice_at(eye: np.ndarray, taken: Sequence[np.ndarray], places: dict[int, np.ndarray],
+                     candidates: Sequence[int], count: int, *, angle_deg: float, gap_m: float) -> list[int]:
+    """:func:`_extra_choice` for one (angle, gap)."""
     def ray(p: np.ndarray) -> np.ndarray:
         d = p - eye
         return d / np.linalg.norm(d)
 
     rays = [ray(p) for p in taken]
     at = [np.asarray(p) for p in taken]
-    min_angle = math.radians(EXTRA_MIN_ANGLE_DEG)
+    min_angle = math.radians(angle_deg)
     chosen: list[int] = []
     while len(chosen) < count:
         best, best_angle = None, -1.0
         for c in candidates:
             p = places[c]
-            if c in chosen or any(np.linalg.norm(p[:2] - q[:2]) < EXTRA_MIN_GAP_M for q in at):
+            if c in chosen or any(np.linalg.norm(p[:2] - q[:2]) < gap_m for q in at):
                 continue
             r = ray(p)
             angle = min((math.acos(float(np.clip(r @ q, -1.0, 1.0))) for q in rays), default=math.pi)
