@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from pathlib import Path
 
@@ -153,3 +154,23 @@ def test_recording_at_a_frame_rate_writes_jpeg_frames_at_that_rate(tmp_path: Pat
     np.testing.assert_allclose(np.diff(scenario.timestamps), 0.1, atol=1e-6)
     assert sorted(p.suffix for p in (tmp_path / "S1" / "images").iterdir()) == [".jpg"] * 6
     assert scenario[0].rgb.shape == (72, 96, 3)
+
+
+def test_a_task_whose_destination_lost_its_option_is_left_out_and_listed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The planner picks a task's destination among the branches its query view shows; when a
+    recorded query lacks it, that task is not written and ``failures`` says why, and the rest
+    of the dataset is kept (it used to raise after every scenario had been rendered)."""
+    import signscene.sim.dataset as ds
+
+    record = ds._record_one
+
+    def losing(args):  # noqa: ANN001, ANN202
+        number, branches, letters = record(args)
+        return number, branches, {}  # this scenario's query names no destination
+
+    monkeypatch.setattr(ds, "_record_one", losing)
+    config = dataclasses.replace(CONFIG, record=RecordConfig(width=160, height=120, frames=6, query_walk_frames=2))
+    meta = simulate_dataset(tmp_path / "d", config, jobs=1)
+    (failure,) = meta["failures"]
+    assert failure["task"] == "T1" and "is no option of the query in S" in failure["error"]
+    assert not list((tmp_path / "d").glob("E*/T*")) and len(list((tmp_path / "d").glob("E*/S*"))) == 3

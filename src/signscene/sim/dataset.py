@@ -220,7 +220,8 @@ def simulate_dataset(
 
     Scenarios are recorded as ``jobs`` tasks at a time on ``executor`` (see
     :func:`signscene.parallel.ordered_map`). A scenario whose task raised twice, and every task
-    graph through it, is left out and listed in ``failures`` (a key only present then).
+    graph through it, is left out and listed in ``failures`` (a key only present then); so is a
+    task graph whose destination is no option of the recorded query of a scenario on its chain.
     """
     config = config or DatasetConfig()
     root = Path(root)
@@ -248,11 +249,18 @@ def simulate_dataset(
             failures.append({"task": f"T{task.task_id}", "env": env,
                              "error": "not written: its scenario(s) " + ", ".join(f"S{n}" for n in lost) + " failed"})
             continue
+        # The planner chose the destination among the branches the query view showed; the
+        # recorded query frame can lose it (a person walking in front of its option point):
+        # the task is then not written, and says why, instead of failing the whole dataset.
+        missing = [a for a in chain[:-1] if letters[a].get(task.destination) is None]
+        if missing:
+            failures.append({"task": f"T{task.task_id}", "env": env,
+                             "error": f"not written: its destination {task.destination!r} is no option of the query in "
+                                      + ", ".join(f"S{n}" for n in missing)})
+            continue
         answers = []
         for a, b in zip(chain[:-1], chain[1:], strict=True):
-            letter = letters[a].get(task.destination)
-            if letter is None:
-                raise ConfigError(f"task destination {task.destination!r} lost its option in S{a}")
+            letter = letters[a][task.destination]
             answers.append(letter)
             task.graph.add_edge(a, b, action=letter)
             for wrong in _query_letters(root / env / f"S{a}"):
