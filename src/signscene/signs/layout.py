@@ -16,8 +16,9 @@ Real boards pair names and symbols in several ways, and each is handled:
    records which line it follows, so the parser can join a name that wraps onto a second
    line.
 4. *Headers*: a line with no symbol above every line that has one, or on a band of
-   another colour, is a "you are here" line. Any other line without a symbol is reported,
-   not guessed.
+   another colour, is a "you are here" line, unless ink of a symbol's size and shape that
+   the classifier cannot name stands beside it (its symbol is unknown). Any other line
+   without a symbol is reported, not guessed.
 
 Sizes are relative to the height of the text boxes, so the analysis does not depend on
 resolution.
