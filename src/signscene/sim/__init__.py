@@ -26,7 +26,7 @@ Modules, bottom to top:
   :mod:`~signscene.sim.camera_effects` (motion blur, exposure, glare, grain) are what they add;
   :mod:`~signscene.sim.stats` measures a written dataset's difficulty.
 
-Conventions are the project's (DESIGN.md section 2): world z up, metres; cameras OpenCV
+Conventions are the project's (README, "Conventions"): world z up, metres; cameras OpenCV
 (x right, y down, z forward); transforms ``a_from_b``; the sign frame has +x from the reader
 into the face, +z up, +y the reader's left; randomness only from explicit seeds/generators.
 """

@@ -6,7 +6,7 @@ builds a :class:`World` from a seed, and :meth:`World.to_json_dict` /
 :meth:`World.from_json_dict` round-trip it exactly (floats are written with ``repr``
 precision), so the renderer can be rebuilt from the JSON alone.
 
-Sign frame (DESIGN.md section 2): origin at the board centre, +x horizontal from the reader
+Sign frame (README, "Conventions"): origin at the board centre, +x horizontal from the reader
 into the face, +z up, +y = z x x (the reader's left); ``SignBoard.world_from_sign`` maps
 sign-frame points to the world.
 """
