@@ -23,7 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from signscene.errors import ConfigError
+from signscene.registry import Registry
 
 if TYPE_CHECKING:
     from signscene.reason.ground import Reasoner
@@ -64,46 +64,16 @@ _BUILTIN: tuple[ReasonerSpec, ...] = (
     ReasonerSpec(name="vlm", factory=_vlm, description="asks a VLM with the paper's grounding prompt on the rendered map"),
 )
 
-REASONERS = tuple(spec.name for spec in _BUILTIN)
+_REASONERS: Registry[ReasonerSpec] = Registry("reasoner", _BUILTIN)
+
+REASONERS = _REASONERS.builtin
 """The built-in reasoners, in the order the CLI lists them."""
 
-_REGISTRY: dict[str, ReasonerSpec] = {spec.name: spec for spec in _BUILTIN}
-
-
-def reasoner_names() -> list[str]:
-    """Registered names, built-ins first in :data:`REASONERS` order, then in registration order."""
-    return list(_REGISTRY)
-
-
-def reasoner_spec(name: str) -> ReasonerSpec:
-    """The entry called ``name``.
-
-    Raises:
-        ConfigError: The name is unknown (the message lists the known ones).
-    """
-    spec = _REGISTRY.get(name)
-    if spec is None:
-        raise ConfigError(f"unknown reasoner {name!r}; choose one of {', '.join(reasoner_names())}")
-    return spec
-
-
-def register_reasoner(spec: ReasonerSpec, *, replace: bool = False) -> None:
-    """Add a reasoner (a plugin's, or a test's canned one).
-
-    Raises:
-        ConfigError: The name is taken and ``replace`` is False.
-    """
-    if spec.name in _REGISTRY and not replace:
-        raise ConfigError(f"a reasoner named {spec.name!r} is already registered; pass replace=True")
-    _REGISTRY[spec.name] = spec
-
-
-def unregister_reasoner(name: str) -> None:
-    """Remove a reasoner added with :func:`register_reasoner` (built-ins stay).
-
-    Raises:
-        ConfigError: The name is unknown, or a built-in.
-    """
-    if name in REASONERS:
-        raise ConfigError(f"cannot unregister the built-in reasoner {name!r}")
-    _REGISTRY.pop(reasoner_spec(name).name)
+reasoner_names = _REASONERS.names
+"""Registered names, built-ins first in :data:`REASONERS` order, then in registration order."""
+reasoner_spec = _REASONERS.get
+"""The entry called ``name`` (a ``ConfigError`` listing the known names if there is none)."""
+register_reasoner = _REASONERS.register
+"""Add a reasoner (a plugin's, or a test's canned one); a taken name needs ``replace=True``."""
+unregister_reasoner = _REASONERS.unregister
+"""Remove a reasoner added with ``register_reasoner`` (built-ins stay)."""

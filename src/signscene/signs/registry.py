@@ -24,7 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from signscene.errors import ConfigError
+from signscene.registry import Registry
 from signscene.signs.base import SignParser
 
 __all__ = ["PARSERS", "ParserSpec", "parser_names", "parser_spec", "register_parser", "unregister_parser"]
@@ -86,46 +86,16 @@ _BUILTIN: tuple[ParserSpec, ...] = (
     ),
 )
 
-PARSERS = tuple(spec.name for spec in _BUILTIN)
+_PARSERS: Registry[ParserSpec] = Registry("parser", _BUILTIN)
+
+PARSERS = _PARSERS.builtin
 """The built-in parsers, in the order the CLI lists them."""
 
-_REGISTRY: dict[str, ParserSpec] = {spec.name: spec for spec in _BUILTIN}
-
-
-def parser_names() -> list[str]:
-    """Registered names, built-ins first in :data:`PARSERS` order, then in registration order."""
-    return list(_REGISTRY)
-
-
-def parser_spec(name: str) -> ParserSpec:
-    """The entry called ``name``.
-
-    Raises:
-        ConfigError: The name is unknown (the message lists the known ones).
-    """
-    spec = _REGISTRY.get(name)
-    if spec is None:
-        raise ConfigError(f"unknown parser {name!r}; choose one of {', '.join(parser_names())}")
-    return spec
-
-
-def register_parser(spec: ParserSpec, *, replace: bool = False) -> None:
-    """Add a parser (a plugin's, or a test's canned one).
-
-    Raises:
-        ConfigError: The name is taken and ``replace`` is False.
-    """
-    if spec.name in _REGISTRY and not replace:
-        raise ConfigError(f"a parser named {spec.name!r} is already registered; pass replace=True")
-    _REGISTRY[spec.name] = spec
-
-
-def unregister_parser(name: str) -> None:
-    """Remove a parser added with :func:`register_parser` (built-ins stay).
-
-    Raises:
-        ConfigError: The name is unknown, or a built-in.
-    """
-    if name in PARSERS:
-        raise ConfigError(f"cannot unregister the built-in parser {name!r}")
-    _REGISTRY.pop(parser_spec(name).name)
+parser_names = _PARSERS.names
+"""Registered names, built-ins first in :data:`PARSERS` order, then in registration order."""
+parser_spec = _PARSERS.get
+"""The entry called ``name`` (a ``ConfigError`` listing the known names if there is none)."""
+register_parser = _PARSERS.register
+"""Add a parser (a plugin's, or a test's canned one); a taken name needs ``replace=True``."""
+unregister_parser = _PARSERS.unregister
+"""Remove a parser added with ``register_parser`` (built-ins stay)."""
