@@ -15,9 +15,8 @@ query. These, ``Pipeline``, ``PipelineConfig``, ``FrameSource`` and ``SignScene`
 on first use, so ``import signscene`` stays light.
 """
 
-from typing import Any
-
 from signscene.errors import BackendError, ConfigError, DataError, SignSceneError, VLMResponseError
+from signscene.lazy import lazy_attributes
 from signscene.types import Frame, Intrinsics
 
 __version__ = "0.1.0"
@@ -49,11 +48,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        import importlib
-
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'signscene' has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _LAZY)

@@ -28,10 +28,11 @@ boards a frame between keyframes sees, projected from its pose) and :mod:`~signs
 (:class:`SceneBuilder`).
 """
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from signscene.fuse.config import FusionConfig
 from signscene.fuse.keyframes import KeyframeConfig, KeyframeSelector
+from signscene.lazy import lazy_attributes
 
 if TYPE_CHECKING:
     from signscene.fuse.builder import SceneBuilder
@@ -48,11 +49,4 @@ _LAZY = {
 __all__ = ["FusionConfig", "KeyframeConfig", "KeyframeSelector", "SceneBuilder", "fit_plane_ransac", "oriented_box_gravity"]
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        import importlib
-
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _LAZY)

@@ -26,7 +26,7 @@ reads the parsing views back from the recording instead of keeping them.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from signscene.pipeline.config import (
     STAGES,
@@ -35,6 +35,7 @@ from signscene.pipeline.config import (
     PipelineConfig,
     resolve_structures,
 )
+from signscene.lazy import lazy_attributes
 from signscene.truth import TRUTH_BACKEND, truth_roles
 
 if TYPE_CHECKING:
@@ -52,12 +53,6 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    # Pipeline is imported on first use: it pulls in every stage (fusion, perception, reasoning),
-    # and the configs above are read by code (the CLI's flags among it) that runs none of them.
-    if name == "Pipeline":
-        from signscene.pipeline.core import Pipeline
-
-        globals()["Pipeline"] = Pipeline
-        return Pipeline
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+# Pipeline is imported on first use: it pulls in every stage (fusion, perception, reasoning),
+# and the configs above are read by code (the CLI's flags among it) that runs none of them.
+__getattr__ = lazy_attributes(__name__, {"Pipeline": "signscene.pipeline.core"})

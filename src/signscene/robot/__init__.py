@@ -13,7 +13,9 @@ The simulated robot is :class:`signscene.sim.nav.robot.SimRobot`.
 The names below are imported on first use, so reading :mod:`.config` does not import the pipeline.
 """
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from signscene.lazy import lazy_attributes
 
 if TYPE_CHECKING:
     from signscene.robot.active import ActiveSignScene, LegResult, Perception, State, Step, run_leg
@@ -40,11 +42,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        import importlib
-
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _LAZY)
