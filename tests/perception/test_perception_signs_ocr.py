@@ -99,6 +99,7 @@ def test_by_default_only_text_without_a_board_is_read(detector: OcrSignDetector,
     assert all(np.array_equal(a.mask, b.mask) for a, b in zip(default, every, strict=True))
     assert [d.text for d in every] == ["Pharmacy", "Pharmacy"]
     assert [d.text for d in default] == ["", "Pharmacy"]  # the board's text is the parser's to read
+    assert sorted(line.text for line in OcrSignDetector().read_lines(frame2.rgb)) == ["Pharmacy", "Pharmacy"]  # every line read
 
 
 def test_recognition_off(board_image: Callable) -> None:
