@@ -58,7 +58,7 @@ EXTRA_MIN_GAP_M = 2.0
 """An extra place lies at least this far (floor distance) from every other option."""
 EXTRA_MIN_ANGLE_DEG = 15.0
 """... and is seen at least this far (angle between the viewing rays) from each of them."""
-EXTRA_RELAXED = ((15.0, 2.0), (10.0, 1.5), (7.0, 1.25))
+EXTRA_RELAXED = ((EXTRA_MIN_ANGLE_DEG, EXTRA_MIN_GAP_M), (10.0, 1.5), (7.0, 1.25))
 """(angle, gap) tried in turn until a query has its four options: a junction whose free floor
 is seen only narrowly (a short plaza between two walls) gets places closer together rather
 than fewer options. The first pair is (``EXTRA_MIN_ANGLE_DEG``, ``EXTRA_MIN_GAP_M``); the
