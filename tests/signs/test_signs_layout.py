@@ -119,3 +119,58 @@ def test_a_line_beside_a_pictogram_it_cannot_name_is_not_a_header(classifier: Sy
         rest = sorted((e for e in layout.entries if e is not first and e.text_box is not None), key=lambda e: e.text_box[1])
         assert [level_blind(e.symbol.instruction) for e in rest] == [Instruction.LEFT, Instruction.RIGHT]
         assert first.header is (layout is blank), first
+
+
+def test_a_blurred_outline_arrow_is_found_at_a_fainter_threshold(classifier: SymbolClassifier) -> None:
+    """Motion blur takes a thin outline's contrast first: at the row's own threshold the
+    forward-right outline falls apart, and only the fainter look finds it (the text
+    box then leaves the arrow's fragments out)."""
+    from signscene.signs.symbol_art import motion_kernel
+
+    rows = [("Platform 1", Instruction.LEFT), ("Ticket Office", Instruction.FORWARD_RIGHT),
+            ("Exit B", Instruction.BACKWARDS_LEFT), ("Taxi Stand", Instruction.RIGHT)]
+    b = draw_board(rows, row_px=32, style="outline", board=(20, 20, 20), ink=(210, 170, 80))
+    image = np.clip(cv2.filter2D(b.image.astype(np.float32), -1, motion_kernel(6.0, 0.5)), 0, 255).astype(np.uint8)
+    layout = analyse_layout(image, b.text_boxes, classifier)
+    assert [None if e.symbol is None else e.symbol.instruction for e in layout.entries] == [i for _, i in rows]
+    for entry in layout.entries:
+        assert entry.text_box is not None and entry.symbol_box is not None
+        assert _overlap(entry.text_box, entry.symbol_box) == 0.0
+
+
+def test_the_fainter_look_changes_nothing_where_every_line_has_its_symbol() -> None:
+    from signscene.signs.faint import rescue_faint_symbols
+    from signscene.signs.rows import Blob, Segment
+
+    segments = [Segment(text=[Blob(x0=40, y0=2, x1=60, y1=20, label=2)], symbol=None, symbol_blobs=[])]
+    band = np.zeros((24, 100, 3), np.float32)
+    band[4:18, 5:25] = 100.0  # a square that would be looked at, were the line without a symbol
+    board, ink = np.zeros(3, np.float32), np.full(3, 100.0, np.float32)
+    assert rescue_faint_symbols(band, board, ink, [], 20.0, SymbolClassifier()) == []
+    with_symbol = [Segment(text=segments[0].text, symbol=object(), symbol_blobs=[Blob(x0=5, y0=4, x1=25, y1=18, label=1)])]  # type: ignore[arg-type]
+    assert rescue_faint_symbols(band, board, ink, with_symbol, 20.0, SymbolClassifier()) == with_symbol
+
+
+def test_a_pictogram_in_two_pieces_set_apart_is_one_symbol(classifier: SymbolClassifier) -> None:
+    """An outlined travelator is two bars almost half a line apart, each too flat to be a
+    symbol on its own: tried together they are one, shared by the two lines beside it."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    from signscene.assets.fonts import font_path
+    from signscene.sim.artwork import draw_sim_symbol
+
+    row, ink = 40, (230, 190, 90)
+    font = ImageFont.truetype(str(font_path(bold=True)), size=round(0.58 * row))
+    image = Image.new("RGB", (520, 2 * row + 24), (15, 15, 15))
+    draw = ImageDraw.Draw(image)
+    symbol = Image.fromarray(draw_sim_symbol(Instruction.TRAVELATOR, int(1.9 * row), style="rounded", pictogram="outline", color=ink), "RGBA")
+    image.paste(symbol, (12, 12 + int(0.05 * row)), symbol)
+    boxes = []
+    for k, text in enumerate(["To New Pavilion", "Levels 1 to 3"]):
+        at = (12 + int(2.1 * row), 12 + row * k + row / 2)
+        draw.text(at, text, font=font, fill=ink, anchor="lm")
+        x0, y0, x1, y1 = draw.textbbox(at, text, font=font, anchor="lm")
+        pad = 0.25 * (y1 - y0)
+        boxes.append((x0 - pad, y0 - pad, x1 + pad, y1 + pad))
+    layout = analyse_layout(np.asarray(image), boxes, classifier)
+    assert [None if e.symbol is None else e.symbol.instruction for e in layout.entries] == [Instruction.TRAVELATOR] * 2

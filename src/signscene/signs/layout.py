@@ -33,6 +33,7 @@ import cv2
 import numpy as np
 
 from signscene.signs.classify import SymbolClassifier, SymbolMatch
+from signscene.signs.faint import rescue_faint_symbols
 from signscene.signs.rows import (
     BAND_HALF,
     MIN_CONTRAST,
@@ -52,21 +53,11 @@ from signscene.signs.rows import (
     split_segments,
     union,
 )
-from signscene.signs.sharing import Draft, RuleFinder, Tall, beside, distinct, overlap, share_symbols
+from signscene.signs.sharing import Draft, RuleFinder, Tall, beside, distinct, share_symbols
+from signscene.signs.tall import tall_symbols
 
 __all__ = ["LayoutEntry", "SignLayout", "analyse_layout"]
 
-_TALL = 1.0
-"""A symbol found on the whole board is at least this many text heights on its long side."""
-_SMALL, _SMALL_SCORE = 0.7, 0.9
-"""... or at least 0.7 of one, named with a probability of at least 0.9 (see below)."""
-_TALL_MAX = 9.0
-"""... and at most this many (larger ink is a panel, a picture or the board's frame)."""
-_TALL_ASPECT = 0.3
-"""Its short side is at least this share of its long side."""
-_SPAN, _STICK_OUT = 0.8, 0.3
-"""Ink inside a line's box, at least 0.8 times as tall and reaching 0.3 of its height
-beyond it, is a symbol beside two lines."""
 _RULE_DIFF, _RULE_SHARE = 6.0, 0.08
 """A pixel may be part of a rule when its colour differs from the board's by this much (Lab)
 or this share of the ink's contrast, whichever is more: a thin rule blurred by a handheld
@@ -79,12 +70,6 @@ def rule_threshold(contrast: float) -> float:
     """Lowest colour difference (Lab) of a rule's pixels on a board whose ink differs from
     it by ``contrast``."""
     return max(_RULE_DIFF, _RULE_SHARE * contrast)
-_PART = 0.25
-"""Pieces of a multi-part symbol are at least this many text heights, and this close."""
-_UNNAMED_PIECES, _UNNAMED_ASPECT = 3, 0.6
-"""Ink the classifier cannot name is a symbol all the same (a pictogram it does not know,
-one too blurred to read) when it is in at most three pieces and about as wide as tall; a
-line beside such ink is not a "you are here" line but one whose symbol is unknown."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -141,78 +126,6 @@ def _ink_mask(lab: np.ndarray, board: np.ndarray, ink: np.ndarray) -> np.ndarray
     if contrast < 18.0:
         return None
     return ((lab - board) @ (axis / contrast)) > 0.5 * contrast
-
-
-def _tall_symbols(
-    mask: np.ndarray, lines: Sequence[Box], h: float, classifier: SymbolClassifier, min_score: float
-) -> tuple[list[Tall], list[Box]]:
-    """Symbols taller than a text line, outside the lines: ink components (or close groups
-    of them, for a pictogram drawn in pieces) that the classifier names; and the boxes of
-    those of a symbol's size and shape, at least a line tall, that it cannot name."""
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
-    height, width = mask.shape
-    pieces: list[tuple[int, Box]] = []
-    for k in range(1, count):
-        x, y, w, hh, area = (int(v) for v in stats[k])
-        box = (float(x), float(y), float(x + w), float(y + hh))
-        if max(w, hh) < _PART * h or max(w, hh) > _TALL_MAX * h or x == 0 or y == 0 or x + w == width or y + hh == height:
-            continue
-        if sum(overlap(box, line) for line in lines) > 0.3 * w * hh and not _spans_lines(box, lines):
-            continue  # text, or a symbol the row analysis sees beside its text
-        pieces.append((k, box))
-    groups: list[list[tuple[int, Box]]] = []
-    for piece in sorted(pieces, key=lambda p: -((p[1][2] - p[1][0]) * (p[1][3] - p[1][1]))):
-        grown = (piece[1][0] - _PART * h, piece[1][1] - _PART * h, piece[1][2] + _PART * h, piece[1][3] + _PART * h)
-        home = next((g for g in groups if any(overlap(grown, q[1]) > 0 for q in g)), None)
-        if home is None:
-            groups.append([piece])
-        else:
-            home.append(piece)
-    out: list[Tall] = []
-    unnamed: list[Box] = []
-    for group in groups:
-        x0 = min(p[1][0] for p in group)
-        y0 = min(p[1][1] for p in group)
-        x1 = max(p[1][2] for p in group)
-        y1 = max(p[1][3] for p in group)
-        long_side, short_side = max(x1 - x0, y1 - y0), min(x1 - x0, y1 - y0)
-        if long_side < _SMALL * h or long_side > _TALL_MAX * h or short_side < _TALL_ASPECT * long_side:
-            continue
-        # A symbol no taller than a line counts here only when it is set beside the middle
-        # of a two-line name (the rows see the others): it stands clear of every line, its
-        # centre is not level with one, and it must be named with more confidence.
-        small = long_side < _TALL * h
-        if small and (any(overlap((x0, y0, x1, y1), line) > 0 for line in lines)
-                      or any(_level_with((y0 + y1) / 2, line) for line in lines)):
-            continue
-        window = labels[int(y0) : int(y1), int(x0) : int(x1)]
-        shape = np.isin(window, [p[0] for p in group])
-        match = classifier.classify_pieces(shape, len(group))
-        if match is not None and match.score >= (max(min_score, _SMALL_SCORE) if small else min_score):
-            out.append(Tall(box=(x0, y0, x1, y1), match=match))
-        elif not small and len(group) <= _UNNAMED_PIECES and short_side >= _UNNAMED_ASPECT * long_side:
-            unnamed.append((x0, y0, x1, y1))
-    return out, unnamed
-
-
-def _level_with(y: float, line: Box) -> bool:
-    """Whether height ``y`` falls in the middle half of a line."""
-    quarter = 0.25 * (line[3] - line[1])
-    return line[1] + quarter <= y <= line[3] - quarter
-
-
-def _spans_lines(box: Box, lines: Sequence[Box]) -> bool:
-    """Ink inside a line's box that reaches well above or below it: a symbol set beside
-    the middle of a name of two lines, which the detector took into the box of one of them
-    (a letter never leaves its line)."""
-    for line in lines:
-        if overlap(box, line) <= 0:
-            continue
-        lh = line[3] - line[1]
-        sticks_out = max(line[1] - box[1], box[3] - line[3]) >= _STICK_OUT * lh
-        if box[3] - box[1] < _SPAN * lh or not sticks_out:
-            return False
-    return True
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -288,6 +201,8 @@ def analyse_row(
                 continue  # specks: noise, or what is left of a frame
             text = []
         segments.append(Segment(text=text, symbol=match, symbol_blobs=group))
+    segments = rescue_faint_symbols(lab[y0:y1], board, ink, segments, h, classifier,
+                                    keep=lambda b: not any(_inside(b, y0, e) for e in exclude))
     return Row(y0=y0, y1=y1, height=h, segments=tuple(pair_segments(segments, dividers)), board=board, ink=ink)
 
 
@@ -346,7 +261,7 @@ def analyse_layout(
     rules = RuleFinder(lab=lab, threshold=rule_threshold(contrast))
     # Only wide boxes are text lines for sure; a narrow one may be a symbol the detector took for a word.
     wide = [b for b in boxes if b[2] - b[0] >= 1.5 * (b[3] - b[1])]
-    tall, unnamed = _tall_symbols(mask, wide, typical_h, classifier, min_symbol_score) if mask is not None else ([], [])
+    tall, unnamed = tall_symbols(mask, wide, typical_h, classifier, min_symbol_score) if mask is not None else ([], [])
     rows: list[Row] = []
     for members in rows_of(boxes):
         row = analyse_row(lab, [boxes[i] for i in members], typical_h, classifier, min_symbol_score, exclude=[t.box for t in tall])
