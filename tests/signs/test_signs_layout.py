@@ -174,3 +174,35 @@ def test_a_pictogram_in_two_pieces_set_apart_is_one_symbol(classifier: SymbolCla
         boxes.append((x0 - pad, y0 - pad, x1 + pad, y1 + pad))
     layout = analyse_layout(np.asarray(image), boxes, classifier)
     assert [None if e.symbol is None else e.symbol.instruction for e in layout.entries] == [Instruction.TRAVELATOR] * 2
+
+
+def _band_with_two_words() -> np.ndarray:
+    """A 40-pixel band (text height 36) with two 'words' of letter blobs 24 pixels apart."""
+    band = np.zeros((40, 200), bool)
+    for x in (10, 22, 34, 46, 96, 108, 120):
+        band[12:28, x : x + 8] = True
+    return band
+
+
+def test_a_divider_cut_short_by_blur_still_parts_two_panels() -> None:
+    """A panel divider 31 pixels tall in a 40-pixel band (blur and a tilted rectification
+    shorten it) is a divider, not a blob joining the texts on either side of it."""
+    from signscene.signs.rows import find_blobs, split_segments
+
+    band = _band_with_two_words()
+    band[5:36, 75] = True
+    blobs, _, dividers = find_blobs(band, 36.0)
+    assert dividers == [75.5]
+    assert [len(s) for s in split_segments(blobs, 36.0)] == [4, 3]
+
+
+def test_a_rule_fragment_just_inside_the_band_is_no_blob() -> None:
+    """What a tilted rule between rows leaves a pixel inside the band's top is dropped, so
+    it cannot join the symbol below it into one unreadable shape."""
+    from signscene.signs.rows import find_blobs
+
+    band = _band_with_two_words()
+    band[1:2, 140:190] = True
+    blobs, _, _ = find_blobs(band, 36.0)
+    assert all(b.y0 > 2 for b in blobs)
+    assert len(blobs) == 7

@@ -71,6 +71,12 @@ OTHER_BAND = 20.0
 """Smallest Lab distance between a row's board colour and the sign's for a band of its own."""
 MIN_CONTRAST = 18.0
 """Smallest Lab distance (OpenCV 8-bit units) between a row's board and ink colours."""
+_FRAME = 0.7
+"""A thin upright blob this share of the band tall is a frame or a divider between panels
+(blur and a tilted rectification cut a divider short of the band; a letter is never so tall)."""
+_EDGE = 0.1
+"""A flat blob within this share of the band's top or bottom is what a rule between rows
+left in the band (a tilted rule ends a pixel inside it), never a glyph's part."""
 
 
 @dataclass(slots=True)
@@ -169,7 +175,7 @@ def find_blobs(mask: np.ndarray, h: float) -> tuple[list[Blob], np.ndarray, list
     from the band's top to its bottom (glyphs and symbols are shorter than the band), or
     large and hollow (a frame's corner);
     separators and colour-band edges (wider than the band is high and thin, or thin and
-    cut by the band's top or bottom); blobs cut by the image edge. (A long blob of
+    at the band's top or bottom); blobs cut by the image edge. (A long blob of
     normal height is kept: blur can merge the letters of a word into one.)
     """
     count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
@@ -180,7 +186,7 @@ def find_blobs(mask: np.ndarray, h: float) -> tuple[list[Blob], np.ndarray, list
         x, y, w, hh, area = (int(v) for v in stats[k])
         if area < min_area:
             continue
-        if hh >= 0.8 * band_h and w < 0.2 * h:
+        if hh >= _FRAME * band_h and w < 0.2 * h:
             frames.append((x, x + w))
             continue
         if y == 0 and y + hh == band_h:
@@ -191,7 +197,7 @@ def find_blobs(mask: np.ndarray, h: float) -> tuple[list[Blob], np.ndarray, list
             continue  # a line: a separator, the board's edge, the edge of a colour band
         if x == 0 or x + w == band_w:
             continue
-        if (y == 0 or y + hh == band_h) and hh < 0.12 * h:
+        if (y <= _EDGE * band_h or y + hh >= (1 - _EDGE) * band_h) and hh < 0.12 * h:
             continue
         blobs.append(Blob(x0=x, y0=y, x1=x + w, y1=y + hh, label=k))
     left_edge = max((x1 for x0, x1 in frames if x1 < 0.15 * band_w), default=0)
