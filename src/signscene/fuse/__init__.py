@@ -6,8 +6,11 @@ This is the only stateful stage. Feed frames with their detections to a
 * **signs**: 3D points from mask + depth, a robust plane fit for the normal (oriented toward
   the camera), the board's extent in its plane; detections are associated with sign
   instances per frame by the Hungarian algorithm on centroid distance and normal angle, and
-  fused with count-weighted running means. Views within ``tau_dist_m`` and ``tau_angle_deg``
-  are kept, ranked by how frontal and how large the board is.
+  fused with count-weighted running means; the board's extent side by side, each side from
+  the views whose mask reached it rather than stopping at a pillar, a person or the image
+  border (:mod:`~signscene.fuse.extent`). Views within ``tau_dist_m`` and ``tau_angle_deg``
+  are kept, ranked by how frontal and how large the board is; a view that did not show the
+  whole board gets the fused board's box on its hidden sides.
 * **structures**: 3D segments matched to map objects per frame (Hungarian, gated by the
   distance to the object's fused points, same class only); fused voxelised points; a
   gravity-aligned oriented box (yaw from the top-down minimum-area rectangle); confidence is
@@ -22,6 +25,7 @@ are counted in ``provenance["skipped"]``, never raised.
 Modules: :mod:`~signscene.fuse.config` (:class:`FusionConfig`), :mod:`~signscene.fuse.fitting`
 (board plane, gravity-aligned box), :mod:`~signscene.fuse.voxels` (sparse voxel hit counts),
 :mod:`~signscene.fuse.tracks` (sign and structure tracks, merging duplicates and fragments),
+:mod:`~signscene.fuse.extent` (a board's hidden sides and its extent from the sides seen),
 :mod:`~signscene.fuse.keyframes` (:class:`KeyframeConfig`: which frames of a stream get the full
 perception pass; the others track the fused boards), :mod:`~signscene.fuse.predict` (the fused
 boards a frame between keyframes sees, projected from its pose) and :mod:`~signscene.fuse.builder`

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 import zlib
 from collections import Counter
-from dataclasses import asdict
+from dataclasses import asdict, replace
 
 import cv2
 import numpy as np
@@ -14,8 +14,9 @@ from scipy.spatial import cKDTree
 
 from signscene.errors import DataError
 from signscene.fuse.config import FusionConfig
+from signscene.fuse.extent import hidden_sides
 from signscene.fuse.fitting import fit_plane_ransac, oriented_box_gravity
-from signscene.fuse.predict import predict_boards
+from signscene.fuse.predict import predict_boards, view_box
 from signscene.fuse.tracks import SignObservation, SignTrack, StructureTrack, merge_duplicate_signs, merge_structure_fragments
 from signscene.fuse.voxels import VoxelCounter, unpack_keys
 from signscene.geometry import backproject_depth, transform_points, world_from_sign_frame
@@ -195,6 +196,8 @@ class SceneBuilder:
         local = transform_points(np.linalg.inv(world_from_sign), transform_points(frame.world_from_camera, points[inliers]))
         lo = np.percentile(local[:, 1:], _EXTENT_PERCENTILE, axis=0)
         hi = np.percentile(local[:, 1:], 100 - _EXTENT_PERCENTILE, axis=0)
+        # Where the mask stops at a pillar, a person or the image border, not at the board's edge.
+        hidden = hidden_sides(mask, depth, k, np.linalg.inv(world_from_sign) @ frame.world_from_camera, lo, hi)
         mid = (lo + hi) / 2
         # The percentiles of points spread evenly over the board span (1 - 2p/100) of it, and
         # the points are depth pixel centres, half a pixel's footprint inside each edge.
@@ -219,7 +222,10 @@ class SceneBuilder:
         ].copy()
         border = 2.0
         truncated = x0 <= border or y0 <= border or x1 >= w - border or y1 >= h - border
-        return SignObservation(center=center_w, normal=normal_w, size=size, view=view, crop=crop, text=det.text, truncated=truncated)
+        return SignObservation(
+            center=center_w, normal=normal_w, size=size, view=view, crop=crop, text=det.text, truncated=truncated,
+            hidden=hidden, world_from_camera=frame.world_from_camera, intrinsics=frame.intrinsics,
+        )
 
     def _associate_signs(self, observations: list[SignObservation]) -> None:
         cfg = self.config
@@ -243,6 +249,16 @@ class SceneBuilder:
                 track = SignTrack(id=len(self._signs) + 1, count=0, center=obs.center, normal=obs.normal, size=obs.size)
                 track.absorb(obs, cfg.max_views, keep)
                 self._signs.append(track)
+
+    @staticmethod
+    def _board_view(track: SignTrack, view: SignView) -> SignView:
+        """The view with the fused board's box where its own box is not the whole board's."""
+        camera = track.reproject.get((view.frame_index, view.box_xyxy))
+        if camera is None:
+            return view
+        world_from_camera, k, hidden = camera
+        box = view_box(view.box_xyxy, hidden, track.center, track.normal, track.size, world_from_camera, k)
+        return replace(view, box_xyxy=box)
 
     # --- structures -----------------------------------------------------------------------
 
@@ -318,7 +334,7 @@ class SceneBuilder:
             else:
                 skipped["sign_too_few_observations"] += 1
         for new_id, t in enumerate(tracks, start=1):
-            views = tuple(v for v, _ in t.views)
+            views = tuple(self._board_view(t, v) for v, _ in t.views)
             crops = tuple(c for _, c in t.views[: cfg.max_crops])
             text = t.texts.most_common(1)[0][0] if t.texts else ""
             signs.append(

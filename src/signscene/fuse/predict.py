@@ -15,7 +15,7 @@ from signscene.fuse.tracks import SignTrack
 from signscene.geometry import invert, project_points, transform_points, world_from_sign_frame
 from signscene.types import Detection, Frame, Intrinsics
 
-__all__ = ["depth_on_plane", "predict_boards"]
+__all__ = ["depth_on_plane", "predict_boards", "project_board", "view_box"]
 
 _BORDER_PX = 3.0
 """A predicted board must lie this far inside the image: a cut-off board would be read cut off."""
@@ -69,15 +69,10 @@ def predict_boards(
             continue
         if float(track.normal @ to_eye) / distance < np.cos(np.radians(max_view_angle_deg)):
             continue
-        sign = world_from_sign_frame(track.center, track.normal)
-        half_w, half_h = float(track.size[0]) / 2.0, float(track.size[1]) / 2.0
-        corners_w = np.array(
-            [track.center + sign[:3, 1] * sy * half_w + sign[:3, 2] * sz * half_h for sy, sz in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
-        )
-        corners_c = transform_points(camera_from_world, corners_w)
-        if (corners_c[:, 2] < 0.1).any():
+        projected = project_board(track.center, track.normal, track.size, camera_from_world, k)
+        if projected is None:
             continue
-        uv, _ = project_points(corners_c, k)
+        uv, corners_c = projected
         # The box is the rectangle's own bounds: parsing rectifies the view by fitting the
         # board onto it, so a margin would shrink the board in its crop.
         box = (float(uv[:, 0].min()), float(uv[:, 1].min()), float(uv[:, 0].max()), float(uv[:, 1].max()))
@@ -92,6 +87,22 @@ def predict_boards(
             continue
         out.append(Detection(label="sign", box_xyxy=box, score=1.0, backend="tracked", mask=mask))
     return out
+
+
+def project_board(
+    center: np.ndarray, normal: np.ndarray, size: np.ndarray, camera_from_world: np.ndarray, k: Intrinsics
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """A board rectangle's corners in a camera: (4, 2) pixels and (4, 3) camera-frame points,
+    in order around the board from its top left (as the reader sees it); None when a corner
+    is less than 0.1 m in front of the camera."""
+    sign = world_from_sign_frame(center, normal)
+    half_w, half_h = float(size[0]) / 2.0, float(size[1]) / 2.0
+    corners_w = np.array([center + sign[:3, 1] * sy * half_w + sign[:3, 2] * sz * half_h for sy, sz in ((1, 1), (-1, 1), (-1, -1), (1, -1))])
+    corners_c = transform_points(camera_from_world, corners_w)
+    if (corners_c[:, 2] < 0.1).any():
+        return None
+    uv, _ = project_points(corners_c, k)
+    return uv, corners_c
 
 
 def depth_on_plane(
@@ -124,3 +135,44 @@ def depth_on_plane(
     observed = depth[rows, cols]
     agree = np.abs(observed - predicted) <= np.maximum(0.1, 0.03 * np.abs(predicted))
     return float(np.mean(agree & np.isfinite(predicted)))
+
+
+def view_box(
+    detected: tuple[float, float, float, float],
+    hidden: tuple[bool, bool, bool, bool],
+    center: np.ndarray,
+    normal: np.ndarray,
+    size: np.ndarray,
+    world_from_camera: np.ndarray,
+    k: Intrinsics,
+) -> tuple[float, float, float, float]:
+    """The board's box in a view whose mask did not show all of it.
+
+    Parsing fits the fused board onto a view's box (pose drift); a mask that stopped at a
+    pillar is narrower than the board, and fitting the board onto it squeezes the rows and
+    shifts them off their arrows. Each ``hidden`` side (reader's right, left, bottom, top) of
+    ``detected`` is moved out to where the fused board (``center``, ``normal``, ``size``)
+    projects in this camera; the sides the mask saw keep the detector's edge. A predicted
+    view (every side hidden) gets the fused board's projection. Unchanged when the board
+    does not project in front of the camera.
+    """
+    projected = project_board(center, normal, size, invert(world_from_camera), k)
+    if projected is None:
+        return detected
+    uv = projected[0]
+    lo, hi = uv.min(axis=0), uv.max(axis=0)
+    if all(hidden):
+        return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+    box = list(detected)
+    mid, half = (lo + hi) / 2.0, np.maximum((hi - lo) / 2.0, 1e-9)
+    # Corners from the reader's top left, clockwise: the edges right, left, bottom and top.
+    for side, (a, b) in enumerate(((1, 2), (0, 3), (2, 3), (0, 1))):
+        if not hidden[side]:
+            continue
+        offset = ((uv[a] + uv[b]) / 2.0 - mid) / half
+        axis = 0 if abs(offset[0]) >= abs(offset[1]) else 1
+        if offset[axis] >= 0:
+            box[2 + axis] = max(box[2 + axis], float(hi[axis]))
+        else:
+            box[axis] = min(box[axis], float(lo[axis]))
+    return (box[0], box[1], box[2], box[3])

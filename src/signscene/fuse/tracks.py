@@ -9,10 +9,15 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.spatial import cKDTree
 
+from signscene.fuse.extent import NO_SIDE_HIDDEN, SignExtent, fused_extent
 from signscene.fuse.fitting import oriented_box_gravity
 from signscene.fuse.voxels import VoxelCounter
 from signscene.instructions import StructureClass
 from signscene.map.scene import SignView
+from signscene.types import Intrinsics
+
+ViewKey = tuple[int, tuple[float, float, float, float]]
+"""A kept view's frame index and detection box."""
 
 
 @dataclass(slots=True, kw_only=True)
@@ -26,6 +31,12 @@ class SignObservation:
     truncated: bool
     tracked: bool = False
     """Predicted from the track's pose, not found by the detector (keyframe tracking)."""
+    hidden: tuple[bool, bool, bool, bool] = NO_SIDE_HIDDEN
+    """Sides of the mask that stop at an occluder or the image border, not at the board's
+    edge (:func:`~signscene.fuse.extent.hidden_sides`)."""
+    world_from_camera: np.ndarray | None = None
+    intrinsics: Intrinsics | None = None
+    """The frame's camera, to project the fused board into the view (:attr:`SignTrack.reproject`)."""
 
 
 @dataclass(slots=True, kw_only=True)
@@ -40,6 +51,13 @@ class SignTrack:
     """Observations the sign detector made (``count`` less the tracked ones)."""
     views: list[tuple[SignView, np.ndarray]] = field(default_factory=list)
     texts: Counter[str] = field(default_factory=Counter)
+    extents: list[SignExtent] = field(default_factory=list)
+    """The edges of the observations that make its geometry; ``size`` and the centre's place
+    in the board plane come from them (:func:`~signscene.fuse.extent.fused_extent`)."""
+    reproject: dict[ViewKey, tuple[np.ndarray, Intrinsics, tuple[bool, bool, bool, bool]]] = field(default_factory=dict)
+    """Kept views whose box is not the whole board's (a predicted view, a mask with a hidden
+    side): their camera and hidden sides, so the built scene gives them the fused board's box
+    (:func:`~signscene.fuse.predict.view_box`)."""
 
     def absorb(self, obs: SignObservation, max_views: int, keep_view: bool) -> None:
         # A board cut by the image border biases centre and size: such observations only
@@ -57,11 +75,22 @@ class SignTrack:
             self.views.append((obs.view, obs.crop))
             self.views.sort(key=lambda vc: (-vc[0].rank_score, vc[0].frame_index))
             del self.views[max_views:]
+            if (obs.tracked or any(obs.hidden)) and obs.world_from_camera is not None and obs.intrinsics is not None:
+                sides = (True, True, True, True) if obs.tracked else obs.hidden
+                self.reproject[(obs.view.frame_index, obs.view.box_xyxy)] = (obs.world_from_camera, obs.intrinsics, sides)
+            self.prune_reproject()
+
+    def prune_reproject(self) -> None:
+        """Forget the cameras of views no longer kept."""
+        kept = {(v.frame_index, v.box_xyxy) for v, _ in self.views}
+        for key in [key for key in self.reproject if key not in kept]:
+            del self.reproject[key]
 
     def _update_geometry(self, obs: SignObservation) -> None:
         if not obs.truncated or self.full_count == 0:
             if not obs.truncated and self.full_count == 0:
                 self.center, self.normal, self.size = obs.center, obs.normal, obs.size
+                self.extents = []
             else:
                 n_geom = self.full_count if not obs.truncated else self.detected - 1
                 w = 1.0 / (n_geom + 1)
@@ -71,6 +100,16 @@ class SignTrack:
                 self.size = self.size + (obs.size - self.size) * w
             if not obs.truncated:
                 self.full_count += 1
+            self.extents.append(SignExtent.of(obs.center, obs.normal, obs.size, obs.hidden))
+            self.fit_extent()
+
+    def fit_extent(self) -> None:
+        """Size and in-plane centre from the observations' edges: a side hidden behind a pillar
+        in one view counts only where another view saw it, so the board is not shrunk to its
+        visible part (the running means above would average the hidden views in)."""
+        fused = fused_extent(self.center, self.normal, self.extents)
+        if fused is not None:
+            self.center, self.size = fused
 
 
 @dataclass(slots=True, kw_only=True)
@@ -115,10 +154,14 @@ def merge_duplicate_signs(
                 m.full_count += t.full_count
                 m.detected += t.detected
                 m.texts.update(t.texts)
+                m.extents = m.extents + t.extents
+                m.fit_extent()
                 m.views = sorted(m.views + t.views, key=lambda vc: (-vc[0].rank_score, vc[0].frame_index))[:max_views]
+                m.reproject = {**m.reproject, **t.reproject}
+                m.prune_reproject()
                 break
         else:
-            merged.append(replace(t, views=list(t.views), texts=Counter(t.texts)))
+            merged.append(replace(t, views=list(t.views), texts=Counter(t.texts), extents=list(t.extents), reproject=dict(t.reproject)))
     return sorted(merged, key=lambda t: t.id)
 
 
