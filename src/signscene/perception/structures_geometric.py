@@ -23,8 +23,9 @@ upward-facing surfaces (cells of ``cell_m``):
   image (:class:`~signscene.perception.lift_doors.LiftDoorFinder`): their few centimetres of
   relief are within the depth noise, so their edges decide, out to 12 m.
 
-A down escalator is seen from its own floor mostly as its balustrades (its band falls
-away out of sight), so it is found only from near its head.
+A down escalator or stairs is seen from its own floor mostly as its balustrades (its band
+falls away out of sight): a floor that ends between two of them is found by
+:class:`~signscene.perception.descents.DescentFinder`.
 
 Every detection has a mask (the pixels of the structure's points, at the RGB resolution),
 its box, a score in [0, 1] and ``level_change`` (+1 up, -1 down).
@@ -43,6 +44,7 @@ import numpy as np
 
 from signscene.errors import ConfigError
 from signscene.perception.base import box_from_mask, require_depth, resize_mask
+from signscene.perception.descents import DescentFinder
 from signscene.perception.depth_geometry import (
     DepthCloud,
     HeightMap,
@@ -185,6 +187,7 @@ class GeometricStructureDetector:
         self.min_score = float(min_score)
         self.walkways = WalkwayFinder()
         self.lift_doors = LiftDoorFinder()
+        self.descents = DescentFinder()
 
     # --- entry point ----------------------------------------------------------------------
 
@@ -214,9 +217,16 @@ class GeometricStructureDetector:
         grid = HeightMap.build(cloud, tilt, floor.height_m, cell_m=self.cell_m, radius_m=self.radius_m)
         out: list[Detection] = []
         width, height = frame.intrinsics.width, frame.intrinsics.height
+        taken = np.zeros(grid.height.shape, bool)  # cells of down inclines, seen from near their head
         for incline in self.inclines(cloud, tilt, grid, floor_seen=floor_seen, frame=frame):
             mask = grid.incline_mask(cloud, incline.cells, incline.plane)
+            taken[incline.cells[:, 1], incline.cells[:, 0]] |= incline.level_change < 0
             det = self._detection(incline.label, mask, self._incline_score(incline), width, height, incline.level_change)
+            if det is not None:
+                out.append(det)
+        taken = cv2.dilate(taken.astype(np.uint8), np.ones((11, 11), np.uint8)) > 0
+        for descent in self.descents.find(frame, depth, cloud, grid, taken=taken):
+            det = self._detection(descent.label, self.descents.mask(cloud, grid, descent), descent.score, width, height, -1)
             if det is not None:
                 out.append(det)
         for walkway in self.walkways.find(cloud, grid):
