@@ -169,7 +169,7 @@ class DescentFinder:
 
     # --- evidence per pixel ---------------------------------------------------------------
 
-    def _void(self, frame: Frame, depth: np.ndarray, cloud: DepthCloud, grid: HeightMap
+    def void_rays(self, frame: Frame, depth: np.ndarray, cloud: DepthCloud, grid: HeightMap
               ) -> tuple[np.ndarray, np.ndarray]:
         """(h, w) bool: rays that passed through the floor plane; (h, w, 2) metric (X, Y) where they crossed it."""
         h, w = cloud.valid.shape
@@ -203,7 +203,7 @@ class DescentFinder:
         ``taken``: (n, n) bool height-map cells already explained by a structure (a down incline
         seen from near its head); an opening whose head edge lies there is not reported again.
         """
-        void, crossing = self._void(frame, depth, cloud, grid)
+        void, crossing = self.void_rays(frame, depth, cloud, grid)
         if int(void.sum()) < 20:
             return []
         raw = cloud.raw_points
