@@ -16,7 +16,15 @@ from PIL import Image, ImageDraw
 
 from signscene.errors import ConfigError, DataError
 from signscene.instructions import Instruction, InstructionKind, meaning
-from signscene.signs.classify import CLASS_NAMES, INPUT_PX, SymbolClassifier, binarize_symbol, shape_input
+from signscene.signs.classify import (
+    CLASS_NAMES,
+    INPUT_PX,
+    MULTI_PART_SYMBOLS,
+    SymbolClassifier,
+    binarize_symbol,
+    knockout_holes,
+    shape_input,
+)
 from signscene.sim.artwork import PICTOGRAM_STYLES, SYMBOL_STYLES, draw_sim_symbol
 from signscene.assets.fonts import font_path
 
@@ -193,3 +201,37 @@ def test_an_arrow_broken_into_pieces_is_still_an_arrow(classifier: SymbolClassif
     pair = np.hstack([_glyph("I"), _glyph("L")])
     match = classifier.classify_pieces(pair, 2)
     assert match is None or match.instruction not in (Instruction.FORWARD, Instruction.LEFT, Instruction.BACKWARDS)
+
+
+def _disc_symbol(instruction: Instruction, size: int, sigma: float) -> np.ndarray:
+    """A symbol knocked out of a disc (held-out simulator art), blurred and binarised."""
+    alpha = draw_sim_symbol(instruction, size, style="disc")[..., 3].astype(np.float32) / 255.0
+    return cv2.GaussianBlur(alpha, (0, 0), sigma) > 0.5
+
+
+def test_a_pictogram_knocked_out_of_a_disc_is_read_by_its_holes() -> None:
+    """Blur fills a knocked-out lift's thin strokes: the solid disc says little (below the
+    parser's 0.5), its holes still show the lift."""
+    clf = SymbolClassifier()
+    mask = _disc_symbol(Instruction.LIFT, 40, 1.5)
+    assert knockout_holes(mask) is not None
+    alone = clf.classify(mask)
+    assert alone is None or alone.score < 0.5
+    match = clf.classify_pieces(mask, 1)
+    assert match is not None and match.instruction is Instruction.LIFT and match.score >= 0.5
+
+
+def test_the_holes_never_turn_a_pictogram_into_an_arrow() -> None:
+    """A small, blurred escalator's holes look like a diagonal arrow; the disc itself looks
+    like a pictogram, so the arrow is not taken."""
+    clf = SymbolClassifier()
+    mask = _disc_symbol(Instruction.UP_ESCALATOR, 28, 1.5)
+    holes_say = clf.classify(knockout_holes(mask))
+    assert holes_say is not None and holes_say.instruction not in MULTI_PART_SYMBOLS
+    match = clf.classify_pieces(mask, 1)
+    assert match is None or match.instruction in MULTI_PART_SYMBOLS
+
+
+def test_an_arrow_drawn_in_ink_has_no_knocked_out_holes() -> None:
+    mask = draw_sim_symbol(Instruction.FORWARD_RIGHT, 40, style="rounded")[..., 3] > 127
+    assert knockout_holes(mask) is None

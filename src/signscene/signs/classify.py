@@ -42,7 +42,9 @@ __all__ = [
     "NONE_CLASS",
     "SymbolClassifier",
     "SymbolMatch",
+    "KNOCKOUT_SURE",
     "binarize_symbol",
+    "knockout_holes",
     "shape_input",
 ]
 
@@ -74,6 +76,14 @@ MULTI_PART_SYMBOLS: frozenset[Instruction] = frozenset(
 
 BROKEN_SCORE = 0.75
 """Lowest probability at which a shape in several pieces is taken for a one-piece symbol."""
+
+KNOCKOUT_SURE = 0.75
+"""Below this probability a disc or panel symbol is also classified by its holes."""
+KNOCKOUT_ALONE = 0.9
+"""The holes' answer may change the symbol's kind (arrow or pictogram) only this sure."""
+_PANEL_SOLIDITY, _PANEL_CONVEXITY, _PANEL_HOLES = 0.55, 0.9, 0.06
+"""A panel is solid (ink over its filled outline), convex (filled outline over its hull), and
+its holes are at least this share of it."""
 
 _WEIGHTS = "symbols.npz"
 
@@ -122,6 +132,26 @@ def shape_input(mask: np.ndarray, size_px: int = INPUT_PX) -> np.ndarray | None:
     square[y0 : y0 + h, x0 : x0 + w] = crop
     interp = cv2.INTER_AREA if side > size_px else cv2.INTER_LINEAR
     return cv2.resize(square, (size_px, size_px), interpolation=interp)
+
+
+def knockout_holes(mask: np.ndarray) -> np.ndarray | None:
+    """The drawing knocked out of a disc or rounded panel (its holes), or None when the
+    shape is not such a panel (an arrow, a letter, a pictogram drawn in ink)."""
+    shape = np.ascontiguousarray(mask, dtype=np.uint8)
+    contours, _ = cv2.findContours(shape, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if len(contours) != 1 or len(contours[0]) < 5:
+        return None
+    outline = np.zeros(shape.shape, np.uint8)
+    cv2.drawContours(outline, contours, -1, 1, thickness=cv2.FILLED)
+    area = float(np.count_nonzero(outline))
+    hull = float(cv2.contourArea(cv2.convexHull(contours[0])))
+    ink = float(np.count_nonzero(shape & outline))
+    holes = outline.astype(bool) & ~shape.astype(bool)
+    if area <= 0 or hull <= 0 or area / hull < _PANEL_CONVEXITY or ink / area < _PANEL_SOLIDITY:
+        return None
+    if np.count_nonzero(holes) < _PANEL_HOLES * area:
+        return None
+    return holes
 
 
 def binarize_symbol(rgb: np.ndarray) -> np.ndarray:
@@ -265,12 +295,29 @@ class SymbolClassifier:
         Several pieces are a pictogram (:data:`MULTI_PART_SYMBOLS`) unless the classifier is
         sure (probability >= :data:`BROKEN_SCORE`, 0.75) of another symbol: an arrow broken apart
         by blur or by thresholding a thin outline.
+
+        A symbol knocked out of a disc or a rounded panel is a solid shape whose holes are
+        the drawing; blur fills thin knocked-out strokes first, so the solid shape may say
+        little. When the shape is such a panel and the classifier is not sure of it
+        (below :data:`KNOCKOUT_SURE`), its holes are classified too and the surer answer
+        is taken, if it is of the kind (arrow or pictogram) the shape itself looks most
+        like, or very sure (:data:`KNOCKOUT_ALONE`).
         """
-        probs = self.probabilities([mask])[0]
-        match = self.match(probs)
-        if pieces <= 1 or match is None or match.instruction in MULTI_PART_SYMBOLS or match.score >= BROKEN_SCORE:
-            return match
-        return self.match(probs, among=MULTI_PART_SYMBOLS)
+        holes = knockout_holes(mask) if pieces <= 1 else None
+        rows = self.probabilities([mask] if holes is None else [mask, holes])
+        match = self.match(rows[0])
+        if pieces > 1 and match is not None and match.instruction not in MULTI_PART_SYMBOLS and match.score < BROKEN_SCORE:
+            return self.match(rows[0], among=MULTI_PART_SYMBOLS)
+        if holes is not None and (match is None or match.score < KNOCKOUT_SURE):
+            inner = self.match(rows[1])
+            # The holes of a blurred pictogram can look like an arrow (an escalator's
+            # diagonal): they may only sharpen the shape's own reading of its kind (arrow
+            # or pictogram), unless they are sure on their own.
+            outer = CLASS_NAMES[int(np.argmax(rows[0][:-1]))]
+            same_kind = inner is not None and (inner.instruction in MULTI_PART_SYMBOLS) == (Instruction(outer) in MULTI_PART_SYMBOLS)
+            if inner is not None and (same_kind or inner.score >= KNOCKOUT_ALONE) and (match is None or inner.score > match.score):
+                return inner
+        return match
 
     def classify_image(self, rgb: np.ndarray) -> SymbolMatch | None:
         """Classify an RGB crop holding one symbol on a plain background."""
