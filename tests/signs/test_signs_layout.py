@@ -206,3 +206,13 @@ def test_a_rule_fragment_just_inside_the_band_is_no_blob() -> None:
     blobs, _, _ = find_blobs(band, 36.0)
     assert all(b.y0 > 2 for b in blobs)
     assert len(blobs) == 7
+
+
+def test_a_letter_beside_blurred_words_is_measured_against_the_words_not_a_fragment() -> None:
+    """Blur merges "ZONE" into one blob and breaks a flat piece off its Z: the text's letter
+    height is the word's, so the "K" after it is letter-sized (a glyph, not an arrow)."""
+    from signscene.signs.rows import Blob, _letter_height
+
+    word, fragment = Blob(x0=187, y0=7, x1=248, y1=22, label=1), Blob(x0=186, y0=17, x1=200, y1=22, label=2)
+    assert _letter_height([fragment, word]) == 15.0
+    assert _letter_height([word, Blob(x0=260, y0=7, x1=300, y1=26, label=3)]) == 15.0  # a word with a descender

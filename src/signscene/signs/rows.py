@@ -273,13 +273,17 @@ def _letter_height(blobs: Sequence[Blob]) -> float | None:
     """The height of most capitals and ascenders among some text's blobs, or None.
 
     From separate letters: their 75th percentile height. From words whose letters blur
-    into one blob: the lowest such blob (a word without descenders spans cap height).
+    into one blob: the lowest such blob (a word without descenders spans cap height),
+    among those at least half as tall as the tallest (a flat piece broken off a blurred
+    letter, or an underline, is no word).
     """
     letters = [b.y1 - b.y0 for b in blobs if b.x1 - b.x0 <= 1.2 * (b.y1 - b.y0)]
     if len(letters) >= 3:
         return float(np.quantile(letters, 0.75))
     words = [b.y1 - b.y0 for b in blobs if b.x1 - b.x0 > 1.2 * (b.y1 - b.y0)]
-    return float(min(words)) if words else None
+    if not words:
+        return None
+    return float(min(w for w in words if w >= 0.5 * max(words)))
 
 
 def best_symbol(
