@@ -17,10 +17,30 @@ Printed, per recording of the keyframed build: ``seconds`` (recording length), `
 ``realtime_factor`` (wall time / recording length: at most 1 is real time), ``stages_s``,
 ``peak_mb``, and against the every-frame build of the same recording
 ``sign_position_delta_m`` (the largest distance from an every-frame sign to its keyframed
-match, null when either has no sign), ``cue_agreement`` (fraction of every-frame signs whose
-match has the same set of cues), ``signs`` (each build's count), ``unmatched_signs``
-(every-frame signs with no keyframed sign within 1 m) and ``every_frame`` (its wall time,
-real-time factor, stages and peak memory). Rendering is not timed.
+match, null when either has no sign), ``cue_agreement`` (fraction of the readable
+every-frame signs whose match has the same set of cues), ``cue_agreement_all_signs`` (the same
+over every every-frame sign, readable or not: what ``cue_agreement`` counted before),
+``cue_agreement_similar_names`` (as ``cue_agreement``, but two cue sets agree when their
+instructions are the same and their place names pair up as the temporal merge
+(:mod:`signscene.signs.merge`) unifies two readings of one place: one letter more or less, as
+where a pillar hides the end of a name by a different amount in different frames; a
+diagnostic beside ``cue_agreement``, which stays exact), ``signs`` (each build's count),
+``unreadable_signs`` (each build's signs with no view within
+the parser's distance and angle limits, with their positions and observations),
+``cue_differences`` (for each readable every-frame sign whose match has other cues, the cues
+only the every-frame build read and those only the keyframed build read), ``unmatched_signs``
+(readable every-frame signs with no keyframed sign within 1 m) and
+``every_frame`` (its wall time, real-time factor, stages and peak memory). Rendering is not
+timed.
+
+A sign is *readable* when it has at least one view for the parser (``SceneSign.views``): one
+seen only from beyond ``tau_dist_m`` or more obliquely than ``tau_angle_deg`` has a position
+but no cues in any build, and its fitted normal from a handful of far depth pixels is too
+unsteady for one board to stay one track (the every-frame build of the 10 s walk keeps a
+far advertisement board as three such tracks, the keyframed build sees it once and leaves it
+out). Such signs cannot disagree on cues, so ``cue_agreement`` leaves them out and
+``unreadable_signs`` lists them instead of hiding them; ``cue_agreement_all_signs`` keeps the
+old count beside it.
 
 Usage: python benchmarks/realtime.py [--long] [--seconds S] [--size 1920x1440] [--fps 30]
        [--reference-size 640x480] [--env campus] [--seed 0] [--difficulty realistic] [--cache DIR]
@@ -40,6 +60,8 @@ from pathlib import Path
 import numpy as np
 
 _MATCH_M = 1.0
+_NAME_SIMILARITY = 0.85
+"""The temporal merge's default ``min_similarity``."""
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -84,7 +106,8 @@ def _build(folder: str, keyframes: bool) -> dict:
         "stages_s": {k: round(v, 2) for k, v in scene.provenance["timings_s"].items() if v},
         "peak_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),
         "signs": [
-            {"position": [float(v) for v in s.position], "cues": sorted([c.location, c.instruction.value] for c in s.cues)}
+            {"position": [float(v) for v in s.position], "cues": sorted([c.location, c.instruction.value] for c in s.cues),
+             "views": len(s.views), "observations": s.observations}
             for s in scene.signs
         ],
     }
@@ -96,24 +119,65 @@ def _build_in_child(folder: Path, keyframes: bool) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def _same_places(a: list[list[str]], b: list[list[str]]) -> bool:
+    """Cue sets with the same instructions whose names pair up one to one as the temporal merge
+    would join them (:func:`signscene.signs.merge.merge_parses`' name similarity)."""
+    from signscene.signs.merge import _similarity
+    from signscene.signs.text import location_key
+
+    if len(a) != len(b):
+        return False
+    left = list(b)
+    for location, instruction in a:
+        key = location_key(location)
+        match = next((c for c in left if c[1] == instruction and _similarity(key, location_key(c[0])) >= _NAME_SIMILARITY), None)
+        if match is None:
+            return False
+        left.remove(match)
+    return True
+
+
 def _compare(every: list[dict], keyed: list[dict]) -> dict:
+    """Positions and cues of the readable every-frame signs against their keyframed matches
+    (see the module docstring), with the old all-signs agreement beside it."""
+    readable = [s for s in every if s["views"]]
+    unreadable = {
+        name: [{"position": [round(v, 3) for v in s["position"]], "observations": s["observations"]} for s in signs if not s["views"]]
+        for name, signs in (("keyframes", keyed), ("every_frame", every))
+    }
+    out: dict = {"sign_position_delta_m": None, "cue_agreement": None, "cue_agreement_all_signs": None,
+                 "cue_agreement_similar_names": None, "cue_differences": [], "unmatched_signs": len(readable),
+                 "unreadable_signs": unreadable}
     if not every or not keyed:
-        return {"sign_position_delta_m": None, "cue_agreement": None, "unmatched_signs": len(every)}
+        return out
     positions = np.array([s["position"] for s in keyed])
-    deltas, agree, unmatched = [], 0, 0
+    deltas, agree, agree_all, agree_similar, unmatched = [], 0, 0, 0, 0
+    differences: list[dict] = []
     for sign in every:
         dist = np.linalg.norm(positions - np.array(sign["position"]), axis=1)
         j = int(np.argmin(dist))
-        if dist[j] > _MATCH_M:
+        same = bool(dist[j] <= _MATCH_M and keyed[j]["cues"] == sign["cues"])
+        agree_all += same
+        if dist[j] <= _MATCH_M:
+            deltas.append(float(dist[j]))
+        elif sign["views"]:
             unmatched += 1
-            continue
-        deltas.append(float(dist[j]))
-        agree += keyed[j]["cues"] == sign["cues"]
-    return {
-        "sign_position_delta_m": round(max(deltas), 4) if deltas else None,
-        "cue_agreement": round(agree / len(every), 3),
-        "unmatched_signs": unmatched,
-    }
+        agree += same and bool(sign["views"])
+        if sign["views"] and dist[j] <= _MATCH_M and not same:
+            differences.append({
+                "every_frame_only": [c for c in sign["cues"] if c not in keyed[j]["cues"]],
+                "keyframes_only": [c for c in keyed[j]["cues"] if c not in sign["cues"]],
+            })
+        agree_similar += bool(sign["views"]) and dist[j] <= _MATCH_M and _same_places(keyed[j]["cues"], sign["cues"])
+    out.update(
+        sign_position_delta_m=round(max(deltas), 4) if deltas else None,
+        cue_agreement=round(agree / len(readable), 3) if readable else None,
+        cue_agreement_all_signs=round(agree_all / len(every), 3),
+        cue_agreement_similar_names=round(agree_similar / len(readable), 3) if readable else None,
+        cue_differences=differences,
+        unmatched_signs=unmatched,
+    )
+    return out
 
 
 def main() -> None:
