@@ -216,3 +216,19 @@ def test_a_letter_beside_blurred_words_is_measured_against_the_words_not_a_fragm
     word, fragment = Blob(x0=187, y0=7, x1=248, y1=22, label=1), Blob(x0=186, y0=17, x1=200, y1=22, label=2)
     assert _letter_height([fragment, word]) == 15.0
     assert _letter_height([word, Blob(x0=260, y0=7, x1=300, y1=26, label=3)]) == 15.0  # a word with a descender
+
+
+def test_a_speck_between_two_panels_does_not_join_their_texts() -> None:
+    """What is left of a faint divider (a 1 x 4 pixel speck) halfway between two names 1.8
+    text heights apart does not bridge them; a comma after a word stays with it."""
+    from signscene.signs.rows import Blob, split_segments
+
+    def word(x0: int, x1: int, label: int) -> Blob:
+        return Blob(x0=x0, y0=6, x1=x1, y1=20, label=label)
+
+    left, right = word(60, 244, 1), word(284, 400, 2)
+    comma = Blob(x0=246, y0=17, x1=249, y1=22, label=3)
+    divider = Blob(x0=264, y0=20, x1=265, y1=24, label=4)
+    segments = split_segments(sorted([left, comma, divider, right], key=lambda b: b.x0), 22.5)
+    labels = [[b.label for b in s] for s in segments]
+    assert len(labels) == 2 and labels[0][:2] == [1, 3] and labels[1] == [2]

@@ -23,6 +23,7 @@ resolution.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -61,6 +62,9 @@ _PIN_SCORE = 0.85
 _SYMBOL_GAP = 0.15
 """A symbol stands apart from its text by at least this (box heights); letters do not."""
 _SPECK = 0.3
+_TINY = 0.2
+"""Blobs smaller than this (text heights) are dots, commas or specks; a lower-case letter is
+larger (its x-height is about a third of the text box)."""
 _SKIPPED_WIDTH = 1.0
 """Blobs smaller than ``_SPECK`` (box heights), or slivers, spread over at most
 ``_SKIPPED_WIDTH`` at a segment's end may be skipped as noise before its symbol."""
@@ -231,14 +235,30 @@ def is_text(blobs: Sequence[Blob], h: float) -> bool:
 
 
 def split_segments(blobs: list[Blob], h: float) -> list[list[Blob]]:
+    """Blobs (left to right) split into segments at gaps wider than ``_SEGMENT_GAP`` text
+    heights. Tiny blobs (under ``_TINY``: dots, commas, what is left of a faint divider)
+    do not bridge a gap: they join the segment they lie within a gap of, or none."""
     segments: list[list[Blob]] = []
     right = -1e9
+    tiny = [b for b in blobs if max(b.x1 - b.x0, b.y1 - b.y0) < _TINY * h]
     for blob in blobs:
+        if max(blob.x1 - blob.x0, blob.y1 - blob.y0) < _TINY * h:
+            continue
         if not segments or blob.x0 - right > _SEGMENT_GAP * h:
             segments.append([blob])
         else:
             segments[-1].append(blob)
         right = max(right, blob.x1)
+    for blob in tiny:
+        near = [(max(s[0].x0 - blob.x1, blob.x0 - max(b.x1 for b in s), 0), k) for k, s in enumerate(segments)]
+        gap, k = min(near, default=(math.inf, -1))
+        if gap <= _SEGMENT_GAP * h:
+            segments[k].append(blob)
+        else:
+            segments.append([blob])
+    for seg in segments:
+        seg.sort(key=lambda b: b.x0)
+    segments.sort(key=lambda s: s[0].x0)
     return segments
 
 
