@@ -17,7 +17,8 @@ Printed, per recording of the keyframed build: ``seconds`` (recording length), `
 ``realtime_factor`` (wall time / recording length: at most 1 is real time), ``stages_s``,
 ``peak_mb``, and against the every-frame build of the same recording
 ``sign_position_delta_m`` (the largest distance from an every-frame sign to its keyframed
-match, null when either has no sign), ``cue_agreement`` (fraction of the readable
+match, null when either has no sign; ``readable_position_delta_m`` the same over the readable
+signs only), ``cue_agreement`` (fraction of the readable
 every-frame signs whose match has the same set of cues), ``cue_agreement_all_signs`` (the same
 over every every-frame sign, readable or not: what ``cue_agreement`` counted before),
 ``cue_agreement_similar_names`` (as ``cue_agreement``, but two cue sets agree when their
@@ -145,7 +146,7 @@ def _compare(every: list[dict], keyed: list[dict]) -> dict:
         name: [{"position": [round(v, 3) for v in s["position"]], "observations": s["observations"]} for s in signs if not s["views"]]
         for name, signs in (("keyframes", keyed), ("every_frame", every))
     }
-    out: dict = {"sign_position_delta_m": None, "cue_agreement": None, "cue_agreement_all_signs": None,
+    out: dict = {"sign_position_delta_m": None, "readable_position_delta_m": None, "cue_agreement": None, "cue_agreement_all_signs": None,
                  "cue_agreement_similar_names": None, "cue_differences": [], "unmatched_signs": len(readable),
                  "unreadable_signs": unreadable}
     if not every or not keyed:
@@ -153,6 +154,7 @@ def _compare(every: list[dict], keyed: list[dict]) -> dict:
     positions = np.array([s["position"] for s in keyed])
     deltas, agree, agree_all, agree_similar, unmatched = [], 0, 0, 0, 0
     differences: list[dict] = []
+    readable_deltas: list[float] = []
     for sign in every:
         dist = np.linalg.norm(positions - np.array(sign["position"]), axis=1)
         j = int(np.argmin(dist))
@@ -160,6 +162,8 @@ def _compare(every: list[dict], keyed: list[dict]) -> dict:
         agree_all += same
         if dist[j] <= _MATCH_M:
             deltas.append(float(dist[j]))
+            if sign["views"]:
+                readable_deltas.append(float(dist[j]))
         elif sign["views"]:
             unmatched += 1
         agree += same and bool(sign["views"])
@@ -171,6 +175,7 @@ def _compare(every: list[dict], keyed: list[dict]) -> dict:
         agree_similar += bool(sign["views"]) and dist[j] <= _MATCH_M and _same_places(keyed[j]["cues"], sign["cues"])
     out.update(
         sign_position_delta_m=round(max(deltas), 4) if deltas else None,
+        readable_position_delta_m=round(max(readable_deltas), 4) if readable_deltas else None,
         cue_agreement=round(agree / len(readable), 3) if readable else None,
         cue_agreement_all_signs=round(agree_all / len(every), 3),
         cue_agreement_similar_names=round(agree_similar / len(readable), 3) if readable else None,
