@@ -26,9 +26,10 @@ from signscene.signs.rows import Blob, Segment, best_symbol, find_blobs, is_spec
 
 __all__ = ["FAINT_LEVELS", "FAINT_SCORE", "rescue_faint_symbols"]
 
-FAINT_LEVELS = (0.3, 0.2)
+FAINT_LEVELS = (0.3,)
 """The faint masks' thresholds, tried in turn, as shares of the board-to-ink contrast (the
-row's own is 0.5): at 0.2 a blurred outline fills in to the solid shape it encloses."""
+row's own is 0.5). A second level at 0.2 (where a blurred outline fills in) read no more
+cues on 120 dev photos and cost time."""
 FAINT_SCORE = 0.7
 """Lowest classifier probability for a symbol found only in the faint mask."""
 _COVERED = 0.6
