@@ -10,6 +10,7 @@ from signs_synth import draw_board, level_blind
 from signscene.instructions import Instruction
 from signscene.signs.classify import SymbolClassifier
 from signscene.signs.layout import analyse_layout
+from signscene.sim.artwork import draw_sim_symbol
 
 ROWS = [
     ("Level 1", Instruction.LOCATIONAL),
@@ -232,3 +233,30 @@ def test_a_speck_between_two_panels_does_not_join_their_texts() -> None:
     segments = split_segments(sorted([left, comma, divider, right], key=lambda b: b.x0), 22.5)
     labels = [[b.label for b in s] for s in segments]
     assert len(labels) == 2 and labels[0][:2] == [1, 3] and labels[1] == [2]
+
+
+def test_a_faint_symbol_keeps_what_lies_beyond_it_out_of_the_name() -> None:
+    """A forward-right arrow too faint for the row's threshold (a piece of it is not), next to
+    the board's edge and, beyond it, something behind the board: the fainter threshold finds
+    the arrow, and the ink beyond it (away from the name) leaves the name's text."""
+    from signscene.signs.faint import rescue_faint_symbols
+    from signscene.signs.rows import Segment, find_blobs, split_segments
+
+    h = 28.0
+    band = np.zeros((32, 200, 3), np.float32)
+    band[4:28, 4:14, 0] = 100.0  # behind the board, left of its edge
+    band[:, 20, 0] = 40.0  # the board's edge: whole at the faint threshold, broken at the row's
+    band[0:20, 20, 0] = 100.0
+    arrow = draw_sim_symbol(Instruction.FORWARD_RIGHT, 20, style="rounded")[..., 3] > 127
+    band[6:26, 30:50, 0][arrow] = 40.0  # 0.4 of the contrast: under the row's 0.5 ...
+    band[14:20, 38:44, 0] = 100.0  # ... but for a piece of it
+    for x in (70, 84, 98, 112, 126):
+        band[9:23, x : x + 10, 0] = 100.0
+    board, ink = np.zeros(3, np.float32), np.array([100.0, 0.0, 0.0], np.float32)
+    blobs, _, _ = find_blobs(band[..., 0] > 50.0, h)
+    segments = [Segment(text=seg, symbol=None, symbol_blobs=[]) for seg in split_segments(blobs, h)]
+    assert len(segments) == 1 and min(b.x0 for b in segments[0].text) == 4
+    out = rescue_faint_symbols(band, board, ink, segments, h, SymbolClassifier())
+    named = [s for s in out if s.symbol is not None]
+    assert len(named) == 1 and named[0].symbol.instruction is Instruction.FORWARD_RIGHT
+    assert min(b.x0 for b in named[0].text) == 70

@@ -120,6 +120,12 @@ def _place(
         out.append(Segment(text=[], symbol=match, symbol_blobs=list(group)))
         return out
     k, rest = home
+    # A row's symbol stands at one end of its text: ink beyond it (the edge of something
+    # behind the board, a neighbour's remnant) is not the name's.
+    before = [b for b in rest if b.x1 <= box[0]]
+    after = [b for b in rest if b.x0 >= box[2]]
+    if before and after:
+        rest = max((before, after), key=lambda side: sum(b.x1 - b.x0 for b in side))
     if not is_text(rest, h) or all(is_speck(b, h) for b in rest):
         return None
     out[k] = Segment(text=rest, symbol=match, symbol_blobs=list(group))
