@@ -7,7 +7,7 @@ first, and comes apart into fragments the classifier cannot name: the row's text
 read without its symbol, and the fragments are read as letters.
 
 :func:`rescue_faint_symbols` looks again, only where a row has text without a symbol,
-with the band binarised nearer the board colour (:data:`FAINT_LEVELS` of the contrast).
+with the band binarised nearer the board colour (:data:`FAINT_LEVEL` of the contrast).
 A symbol found there is taken only when the classifier is sure of it
 (:data:`FAINT_SCORE`), it lies at the end of a text segment or on its own, and it does
 not reach into the letters: the high-threshold blobs it covers are its own fragments and
@@ -16,20 +16,21 @@ leave the text.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from signscene.instructions import Instruction
 from signscene.signs.classify import SymbolClassifier, SymbolMatch
 from signscene.signs.rows import Blob, Segment, best_symbol, find_blobs, is_speck, is_text, split_segments, union
+from signscene.signs.sharing import overlap
 
-__all__ = ["FAINT_LEVELS", "FAINT_SCORE", "rescue_faint_symbols"]
+__all__ = ["FAINT_LEVEL", "FAINT_SCORE", "rescue_faint_symbols"]
 
-FAINT_LEVELS = (0.3,)
-"""The faint masks' thresholds, tried in turn, as shares of the board-to-ink contrast (the
-row's own is 0.5). A second level at 0.2 (where a blurred outline fills in) read no more
-cues on 120 dev photos and cost time."""
+FAINT_LEVEL = 0.3
+"""The faint mask's threshold, as a share of the board-to-ink contrast (the row's own is
+0.5). A second look at 0.2 (where a blurred outline fills in) read no more cues on 120 dev
+photos and cost time."""
 FAINT_SCORE = 0.7
 """Lowest classifier probability for a symbol found only in the faint mask."""
 _COVERED = 0.6
@@ -37,9 +38,8 @@ _COVERED = 0.6
 
 
 def _covered(blob: Blob, box: tuple[int, int, int, int]) -> bool:
-    iw = max(0, min(blob.x1, box[2]) - max(blob.x0, box[0]))
-    ih = max(0, min(blob.y1, box[3]) - max(blob.y0, box[1]))
-    return iw * ih >= _COVERED * max(1, (blob.x1 - blob.x0) * (blob.y1 - blob.y0))
+    inside = overlap((blob.x0, blob.y0, blob.x1, blob.y1), box)
+    return inside >= _COVERED * max(1, (blob.x1 - blob.x0) * (blob.y1 - blob.y0))
 
 
 def rescue_faint_symbols(
@@ -50,7 +50,7 @@ def rescue_faint_symbols(
     h: float,
     classifier: SymbolClassifier,
     *,
-    keep: object = None,
+    keep: Callable[[Blob], bool] | None = None,
 ) -> list[Segment]:
     """The row's segments with the symbols only a fainter threshold shows added.
 
@@ -78,21 +78,18 @@ def rescue_faint_symbols(
         return list(segments)
     out = list(segments)
     taken = [union(seg.symbol_blobs) for seg in segments if seg.symbol is not None and seg.symbol_blobs]
-    projected = ((band - board) @ (axis / contrast)) / contrast
-    for level in FAINT_LEVELS:
-        if not any(seg.text and seg.symbol is None for seg in out):
-            break
-        blobs, labels, _ = find_blobs(projected > level, h)
-        if keep is not None:
-            blobs = [b for b in blobs if keep(b)]
-        for seg in split_segments(blobs, h):
-            match, group, _ = best_symbol(seg, labels, h, classifier, FAINT_SCORE)
-            if match is None or match.instruction is Instruction.LOCATIONAL or not group:
-                continue
-            placed = _place(out, match, group, taken, h)
-            if placed is not None:
-                out = placed
-                taken.append(union(group))
+    faint = ((band - board) @ (axis / contrast)) > FAINT_LEVEL * contrast
+    blobs, labels, _ = find_blobs(faint, h)
+    if keep is not None:
+        blobs = [b for b in blobs if keep(b)]
+    for seg in split_segments(blobs, h):
+        match, group, _ = best_symbol(seg, labels, h, classifier, FAINT_SCORE)
+        if match is None or match.instruction is Instruction.LOCATIONAL or not group:
+            continue
+        placed = _place(out, match, group, taken, h)
+        if placed is not None:
+            out = placed
+            taken.append(union(group))
     out.sort(key=lambda s: union([*s.text, *s.symbol_blobs])[0])
     return out
 

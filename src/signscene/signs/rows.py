@@ -240,9 +240,10 @@ def split_segments(blobs: list[Blob], h: float) -> list[list[Blob]]:
     do not bridge a gap: they join the segment they lie within a gap of, or none."""
     segments: list[list[Blob]] = []
     right = -1e9
-    tiny = [b for b in blobs if max(b.x1 - b.x0, b.y1 - b.y0) < _TINY * h]
+    tiny: list[Blob] = []
     for blob in blobs:
         if max(blob.x1 - blob.x0, blob.y1 - blob.y0) < _TINY * h:
+            tiny.append(blob)
             continue
         if not segments or blob.x0 - right > _SEGMENT_GAP * h:
             segments.append([blob])
